@@ -1,0 +1,54 @@
+"""ArduSub ROV closed loop: depth hold, faults per motor, mis-set MOT_n_DIRECTION, battery.
+
+Runs on the lead's vehicle files and 6-DOF model once they are on main, on the TEST STUB of
+tests/_rov_helpers.py until then (see vehicle_and_dynamics)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from _rov_helpers import vehicle_and_dynamics
+
+from mares_logs.sim.ardusub.loop import simulate_rov
+from mares_logs.sim.ardusub.mission import ThrusterFault, builtin_rov_missions, load_rov_mission
+
+
+def run(name, **changes):
+    m = load_rov_mission(builtin_rov_missions()[name])
+    if changes:
+        m = replace(m, **changes)
+    vp, dyn = vehicle_and_dynamics(m.vehicle)
+    return simulate_rov(m, vehicle=vp, dynamics=dyn)
+
+
+@pytest.mark.parametrize("name", ["rov2_healthy", "heavy_healthy"])
+def test_alt_hold_keeps_the_healthy_rov_within_a_few_cm(name):
+    res = run(name)
+    assert res.depth_rms_error_m(after_s=25.0) < 0.04
+    eta = res.truth["eta"]
+    assert np.max(np.abs(np.degrees(eta[:, 3:5]))) < 10  # stays level while it manoeuvres
+
+
+def test_a_dead_vertical_motor_on_the_heavy_changes_the_other_motors_pwm():
+    base = run("heavy_healthy", duration_s=60.0)
+    dead = run("heavy_healthy", duration_s=60.0, faults=(ThrusterFault("m5", "dead", 30.0),))
+    k = base.truth["t_s"] >= 35.0
+    pb, pd = base.truth["pwm"][k].astype(float), dead.truth["pwm"][k].astype(float)
+    # the controller answers the lost front-starboard lift with the other verticals (m6..m8)
+    shift = np.mean(np.abs(pd - pb), axis=0)
+    assert np.all(shift[5:8] > 5.0), shift
+    assert np.allclose(dead.truth["f_eff"][k][:, 4], 0.0)
+
+
+def test_misset_direction_makes_the_motor_push_the_wrong_way():
+    res = run("heavy_healthy", duration_s=20.0, ardusub=replace(load_rov_mission(
+        builtin_rov_missions()["heavy_healthy"]).ardusub, misset_direction=(6,)))
+    tr = res.truth
+    raw_sign = np.sign(tr["out"][:, 5] * res.motors.direction[5])  # sign the mixer asked for
+    f = tr["f_cmd"][:, 5]
+    big = np.abs(f) > 1.0
+    assert big.sum() > 50 and np.all(np.sign(f[big]) == -raw_sign[big])
+    assert res.direction_true[5] == -res.motors.direction[5]
+    assert any(f["kind"] == "misset_direction" and f["thruster"] == "m6" for f in res.ground_truth["faults"])
