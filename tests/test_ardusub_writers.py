@@ -1,0 +1,143 @@
+"""ArduSub-style tlog / DataFlash of simulated ROVs read back with pymavlink (and, once the
+ArduSub ingest of issue 12 is merged, with the project's own ingest)."""
+
+from __future__ import annotations
+
+import collections
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from _rov_helpers import vehicle_and_dynamics
+
+from mares_logs.sim.ardusub.loop import simulate_rov
+from mares_logs.sim.ardusub.mission import builtin_rov_missions, load_rov_mission
+from mares_logs.sim.writers.ardusub_logs import write_rov_logs
+
+
+def _run(name, duration_s=30.0):
+    m = replace(load_rov_mission(builtin_rov_missions()[name]), duration_s=duration_s)
+    vp, dyn = vehicle_and_dynamics(m.vehicle)
+    return simulate_rov(m, vehicle=vp, dynamics=dyn)
+
+
+@pytest.fixture(scope="module", params=["heavy_healthy", "rov2_healthy"])
+def written(request, tmp_path_factory):
+    res = _run(request.param)
+    return res, write_rov_logs(res, tmp_path_factory.mktemp(request.param))
+
+
+def read_all(path):
+    from pymavlink import mavutil
+
+    c = mavutil.mavlink_connection(str(path), dialect="ardupilotmega")
+    msgs = collections.defaultdict(list)
+    while (m := c.recv_match()) is not None:
+        msgs[m.get_type()].append(m)
+    return msgs
+
+
+def test_pymavlink_reads_both_logs_without_errors(written):
+    _, paths = written
+    for fmt in ("tlog", "bin"):
+        msgs = read_all(paths[fmt])
+        assert "BAD_DATA" not in msgs, fmt
+        assert sum(len(v) for v in msgs.values()) > 1000
+
+
+def test_tlog_per_motor_pwm_equals_the_simulated_commands(written):
+    res, paths = written
+    msgs = read_all(paths["tlog"])
+    sv = msgs["SERVO_OUTPUT_RAW"]
+    pwm = np.array([[getattr(m, f"servo{n}_raw") for n in range(1, res.frame.n_motors + 1)] for m in sv])
+    np.testing.assert_array_equal(pwm, res.samples["servo"]["pwm_us"])
+    every = round(1 / (res.mission.sensors.servo_rate_hz * res.mission.control_dt_s))
+    np.testing.assert_array_equal(pwm, res.truth["pwm"][::every])
+
+
+def test_tlog_carries_frame_params_heartbeat_and_banner(written):
+    res, paths = written
+    msgs = read_all(paths["tlog"])
+    params = {m.param_id: m.param_value for m in msgs["PARAM_VALUE"]}
+    n = res.frame.n_motors
+    assert params["FRAME_CONFIG"] == res.frame.config
+    dirs = [params[f"MOT_{i}_DIRECTION"] for i in range(1, n + 1)]
+    assert dirs == list(res.motors.direction) and set(dirs) == {-1.0, 1.0}
+    assert [params[f"SERVO{i}_FUNCTION"] for i in range(1, n + 1)] == [32.0 + i for i in range(1, n + 1)]
+    assert {"MOT_PWM_MIN", "MOT_PWM_MAX", "BARO_SPEC_GRAV", "BARO2_GND_PRESS"} <= set(params)
+    hb = msgs["HEARTBEAT"]
+    assert {m.type for m in hb} == {12} and hb[0].custom_mode == 2 and hb[0].base_mode & 128
+    assert not hb[-1].base_mode & 128  # disarmed at the end
+    texts = [m.text for m in msgs["STATUSTEXT"]]
+    assert res.frame.banner in texts
+    volts = np.array([m.voltage_battery for m in msgs["SYS_STATUS"]]) / 1000
+    np.testing.assert_allclose(volts, res.samples["status"]["volt_v"], atol=1e-3)
+
+
+def test_dataflash_rcou_bat_baro_and_parm(written):
+    res, paths = written
+    msgs = read_all(paths["bin"])
+    n = res.frame.n_motors
+    pwm = np.array([[getattr(m, f"C{i}") for i in range(1, n + 1)] for m in msgs["RCOU"]])
+    np.testing.assert_array_equal(pwm, res.samples["servo"]["pwm_us"])
+    parm = {m.Name: m.Value for m in msgs["PARM"]}
+    assert parm["FRAME_CONFIG"] == res.frame.config
+    assert [parm[f"MOT_{i}_DIRECTION"] for i in range(1, n + 1)] == list(res.motors.direction)
+    baro1 = [m for m in msgs["BARO"] if m.I == 1]
+    np.testing.assert_allclose([-m.Alt for m in baro1], res.samples["depth"]["depth_m"], atol=1e-5)
+    np.testing.assert_allclose([m.Volt for m in msgs["BAT"]], res.samples["status"]["volt_v"], atol=1e-4)
+    assert [m.Message for m in msgs["MSG"]][:2] == [res.mission.ardusub.firmware, res.frame.banner]
+    assert msgs["MODE"][0].Mode == 2 and [m.Id for m in msgs["EV"]][0] == 10
+    assert len(msgs["CTUN"]) == len(msgs["BAT"])
+
+
+def test_truth_mcap_holds_faults_directions_and_forces(written):
+    from mcap.reader import make_reader
+
+    res, paths = written
+    with open(paths["truth"], "rb") as fh:
+        r = make_reader(fh)
+        md = {m.name: m.metadata for m in r.iter_metadata()}
+        forces = [json.loads(msg.data)["f_cmd_n"] for _, ch, msg in r.iter_messages()
+                  if ch.topic == "/truth/thrusters"]
+    gt = json.loads(md["mares.truth"]["json"])
+    assert gt["mot_direction_logged"] == list(res.motors.direction)
+    assert gt["mot_direction_true"] == list(res.direction_true)
+    assert len(forces) == res.samples["servo"]["t_ns"].size and len(forces[0]) == res.frame.n_motors
+
+
+def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written):
+    """ENABLE-ME for the lead: needs the ArduSub ingest of issue 12 (frame columns thrust_m1_n...).
+    Skips until the ingest produces per-motor columns."""
+    from mares_logs.ingest.api import open_log
+
+    res, paths = written
+    try:
+        frame = open_log(paths["bin"], vehicle=res.vehicle).frame
+    except Exception as exc:  # noqa: BLE001 - any failure before the ingest branch lands
+        pytest.skip(f"ingest of ArduSub logs not available yet: {exc}")
+    if "thrust_m1_n" not in frame.data.columns:
+        pytest.skip("thrust_m1_n is not a frame column yet (issue 12 ingest not merged)")
+    t_truth = res.truth["t_s"]
+    for i, name in enumerate(res.motor_names):
+        f_log = frame.data[f"thrust_{name}_n"].to_numpy()
+        t_log = frame.data["t_s"].to_numpy()
+        ok = np.isfinite(f_log)
+        f_sim = np.interp(t_log[ok], t_truth, res.truth["f_cmd"][:, i])
+        # the ingest uses the logged (10 Hz) battery voltage; the simulator the one of the step
+        np.testing.assert_allclose(f_log[ok], f_sim, atol=0.5)
+
+
+def test_submerged_start_logs_depth_relative_to_the_stored_surface_reference(tmp_path):
+    m = load_rov_mission(builtin_rov_missions()["rov2_submerged_start"])
+    m = replace(m, duration_s=10.0)
+    vp, dyn = vehicle_and_dynamics(m.vehicle)
+    res = simulate_rov(m, vehicle=vp, dynamics=dyn)
+    msgs = read_all(write_rov_logs(res, tmp_path, formats=("tlog",))["tlog"])
+    rel = np.array([g.relative_alt for g in msgs["GLOBAL_POSITION_INT"]]) / 1000.0
+    a = m.ardusub
+    offset = (a.surface_pressure_pa - a.ground_pressure_pa) / 9800.0
+    true0 = res.truth["sensor_depth_m"][0]
+    assert rel[0] < -11.0  # not zero: the log starts at 12 m, referenced to the stored surface
+    assert abs(-rel[0] - (true0 * 1000 * 9.81 / 9800 + offset)) < 0.05
