@@ -13,7 +13,8 @@ Modes (ArduSub numbers, bluerov2.md §5), each a method in :data:`MODE_STEPS`:
       heave demand   h   = K_p (w_t − ŵ) + K_i ∫(w_t − ŵ) + K_d d/dt(...)
       throttle           = −h                                             (+ up)
   where ẑ, ŵ come from an alpha-beta filter on the depth ArduSub computes (10 Hz);
-* SURFACE (9): ALT_HOLD with the climb target at −w_up until the surface (battery failsafe).
+* SURFACE (9): ALT_HOLD with the climb target at −w_up until the surface (battery failsafe);
+  the loop then switches to ALT_HOLD at the surface (ModeReason 27 SURFACE_COMPLETE).
 
 Attitude axes: rate target = clip(K_angle · wrap(angle_ref − angle), ±rate_max), then a rate PID
 on the AHRS rate (p, q, r). Forward and lateral sticks go straight to the mixer in every mode,
@@ -259,7 +260,8 @@ class ArduSubController:
         self.surface_target = max(-0.5, self.surface_target - self.gains.depth.climb_max_up_mps * self.dt)
         r, p, y, hd = self._attitude(m, ref)
         thr, w_t = self._depth(self.surface_target, -self.gains.depth.climb_max_up_mps)
-        return self._status((r, p, y, thr, 0.0, 0.0), m, ref, hd, self.surface_target, w_t)
+        # the pilot keeps forward/lateral control while surfacing
+        return self._status((r, p, y, thr, ref.forward, ref.lateral), m, ref, hd, self.surface_target, w_t)
 
     def step(self, t: float, m: Measurement, ref: PilotReference) -> ControlStatus:
         self.est.step(t, m.depth_m, m.depth_is_new, self.dt)

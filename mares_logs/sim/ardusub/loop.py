@@ -40,7 +40,10 @@ from .plant import RovPlant, plant_model
 WATER_PA_PER_M = 9800.0  # ArduSub's water-baro altitude: (p_gnd − p) / (9800 · SPEC_GRAV) [BARO]
 SURFACE_DEPTH_M = 0.10  # SURFACE_DEPTH −10 cm default: "surfaced" above this depth [SBD]
 SURFACE_HYSTERESIS_M = 0.05
-MODE_REASON_RC, MODE_REASON_BATTERY = 1, 4
+MODE_REASON_RC, MODE_REASON_BATTERY, MODE_REASON_SURFACE_COMPLETE = 1, 4, 27
+#: depth held after the battery failsafe has surfaced the vehicle (INFERRED behaviour: SURFACE →
+#: ALT_HOLD with reason SURFACE_COMPLETE, bluerov2.md §5 lists the reason)
+SURFACE_HOLD_DEPTH_M = 0.05
 ERR_FAILSAFE_BATT = 6
 EV_ARMED, EV_DISARMED, EV_SURFACED, EV_NOT_SURFACED = 10, 11, 163, 164
 DEFAULT_DIRECTIONS = {6: REAL_BLUEROV2_DIRECTIONS, 8: REAL_HEAVY_DIRECTIONS}
@@ -219,7 +222,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
     pchanges: list[tuple[int, str, float]] = []
     held = dict(depth=math.nan, roll=0.0, pitch=0.0, yaw=0.0, p=0.0, q=0.0, r=0.0)
     low_since: float | None = None
-    failsafe = False
+    failsafe = surface_done = False
     surfaced: bool | None = None
     mode_now: int | None = None
     report_every = max(1, n // 100)
@@ -261,10 +264,16 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
                     msgs.append((t_rel_ns, 4, f"Battery 1 is low {volt:.2f}V used {used_mah:.0f} mAh"))
             else:
                 low_since = None
-        mode = SURFACE if failsafe else int(ref["mode"][k])
+        if failsafe and not surface_done and new_depth and held["depth"] < SURFACE_DEPTH_M:
+            surface_done = True
+        mode = (ALT_HOLD if surface_done else SURFACE) if failsafe else int(ref["mode"][k])
         if mode != mode_now:
-            modes.append((t_rel_ns, mode, MODE_REASON_BATTERY if failsafe else MODE_REASON_RC))
+            reason = MODE_REASON_RC if not failsafe else \
+                MODE_REASON_SURFACE_COMPLETE if surface_done else MODE_REASON_BATTERY
+            modes.append((t_rel_ns, mode, reason))
             mode_now = mode
+        depth_target = SURFACE_HOLD_DEPTH_M if surface_done else float(ref["depth_m"][k])
+        depth_rate = 0.0 if surface_done else float(ref["depth_m_rate"][k])
         if new_depth:
             d = held["depth"]
             if surfaced is None or (not surfaced and d < SURFACE_DEPTH_M) or \
@@ -276,7 +285,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
 
         meas = Measurement(held["depth"], new_depth, held["roll"], held["pitch"], held["yaw"],
                            held["p"], held["q"], held["r"])
-        pref = PilotReference(mode, float(ref["depth_m"][k]), float(ref["depth_m_rate"][k]),
+        pref = PilotReference(mode, depth_target, depth_rate,
                               float(ref["roll_rad"][k]), float(ref["pitch_rad"][k]),
                               float(ref["throttle"][k]),
                               float(ref["forward"][k]), float(ref["lateral"][k]), float(ref["yaw"][k]))
@@ -293,7 +302,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
         pwm_all[k] = pwm
         ctun_all[k] = (st.target_depth_m, st.climb_target_m_s, st.depth_est_m, st.climb_est_m_s,
                        st.demand[3], st.des_roll_rad, st.des_pitch_rad, st.des_yaw_rad)
-        truth["t_s"][k], truth["z"][k], truth["depth_ref_m"][k] = t, eta[2], ref["depth_m"][k]
+        truth["t_s"][k], truth["z"][k], truth["depth_ref_m"][k] = t, eta[2], depth_target
         truth["volt_v"][k], truth["current_a"][k], truth["soc"][k] = volt, current, soc
         truth["sensor_depth_m"][k], truth["ardusub_depth_m"][k] = z_sensor, held["depth"]
         truth["wave_force_n"][k] = waves.at(t, eta[2])[0] if waves else 0.0
