@@ -1,4 +1,5 @@
-"""``mares-analyze sample``: simulate a mission and write its logs (MCAP, tlog)."""
+"""``mares-analyze sample``: simulate a mission and write its logs (MCAP, tlog; ArduSub ROVs:
+tlog, DataFlash .bin and the truth MCAP)."""
 
 from __future__ import annotations
 
@@ -6,11 +7,15 @@ import argparse
 import sys
 
 from mares_logs.errors import ConfigError
+from mares_logs.sim.ardusub.mission import builtin_rov_missions, is_rov_mission_file, load_rov_mission
 from mares_logs.sim.mission import builtin_missions, load_mission, resolve_mission
 from mares_logs.sim.samples import SETTLE_S, generate_sample, regenerate_samples
 from mares_logs.sim.writers import ALL_FORMATS, FORMATS
+from mares_logs.sim.writers.ardusub_logs import ROV_FORMATS
 
 from ._common import print_json, want_progress
+
+KNOWN_FORMATS = tuple(dict.fromkeys(ALL_FORMATS + ROV_FORMATS))
 
 ORDER = 80
 
@@ -21,19 +26,23 @@ def register(sub) -> argparse.ArgumentParser:
         description="Simulate a mission (a mission TOML file or the name of a built-in mission) in closed "
                     "loop with the normal two-thruster controller, inject its faults and disturbances, and "
                     "write the log in MCAP (JSON, truth in metadata), MAVLink .tlog and/or ArduPilot "
-                    "DataFlash .bin. The same mission "
+                    "DataFlash .bin. Missions for ArduSub ROVs (vehicle = bluerov2 / bluerov2_heavy) run the "
+                    "ArduSub-like controller and mixer and write tlog, DataFlash .bin and <name>.truth.mcap. "
+                    "The same mission "
                     "and seed always give byte-identical files. Prints the depth-tracking RMS error.",
         epilog="examples:\n  mares-analyze sample --list\n  mares-analyze sample healthy_dive -o /tmp/x\n"
                "  mares-analyze sample my_mission.toml -o out/ --formats mcap --seed 7 --json\n"
+               "  mares-analyze sample heavy_dead_m7 -o /tmp/rov   # BlueROV2 Heavy: .tlog .bin .truth.mcap\n"
                "  mares-analyze sample --all -o sample_logs/     # regenerate the shipped samples",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("mission", nargs="?", metavar="MISSION_OR_NAME",
                    help="mission TOML file or built-in mission name (see --list)")
     p.add_argument("-o", "--output", metavar="DIR", help="output folder (created if needed)")
-    p.add_argument("--formats", default=",".join(FORMATS),
-                   help=f"comma-separated formats to write, from {','.join(ALL_FORMATS)} "
-                        f"(bin = ArduPilot DataFlash; default: {','.join(FORMATS)})")
+    p.add_argument("--formats", default=None,
+                   help=f"comma-separated formats to write, from {','.join(KNOWN_FORMATS)} "
+                        f"(bin = ArduPilot DataFlash, truth = the ROV truth MCAP; default: "
+                        f"{','.join(FORMATS)}, for ArduSub ROVs {','.join(ROV_FORMATS)})")
     p.add_argument("--seed", type=int, help="override the mission's random seed")
     p.add_argument("--list", action="store_true", help="list the built-in missions and exit")
     p.add_argument("--all", action="store_true",
@@ -46,10 +55,23 @@ def register(sub) -> argparse.ArgumentParser:
 
 def _formats(text: str) -> tuple[str, ...]:
     fm = tuple(f.strip() for f in text.split(",") if f.strip())
-    bad = [f for f in fm if f not in ALL_FORMATS]
+    bad = [f for f in fm if f not in KNOWN_FORMATS]
     if bad or not fm:
-        raise ConfigError(f"--formats: unknown format(s) {bad or [text]}; known: {', '.join(ALL_FORMATS)}")
+        raise ConfigError(f"--formats: unknown format(s) {bad or [text]}; known: {', '.join(KNOWN_FORMATS)}")
     return fm
+
+
+def _rov_mission(name_or_path: str):
+    """The ROV mission named or given, or None when it is a MARES mission."""
+    from pathlib import Path
+
+    shipped = builtin_rov_missions()
+    if name_or_path in shipped:
+        return load_rov_mission(shipped[name_or_path])
+    p = Path(name_or_path)
+    if p.suffix == ".toml" and p.is_file() and is_rov_mission_file(p):
+        return load_rov_mission(p)
+    return None
 
 
 def _print_human(s: dict, full: bool) -> None:
@@ -72,6 +94,9 @@ def run(args) -> int:
         for name, path in builtin_missions().items():
             m = load_mission(path)
             rows.append({"name": name, "duration_s": m.duration_s, "description": m.description})
+        for name, path in builtin_rov_missions().items():
+            m = load_rov_mission(path)
+            rows.append({"name": name, "duration_s": m.duration_s, "description": m.description})
         if args.json:
             print_json(rows)
         else:
@@ -80,12 +105,12 @@ def run(args) -> int:
         return 0
     if not args.output:
         raise ConfigError("sample: give an output folder with -o DIR")
-    formats = _formats(args.formats)
+    formats = _formats(args.formats) if args.formats else None
     if args.all:
         if args.mission:
             raise ConfigError("sample: give either MISSION_OR_NAME or --all, not both")
         show = want_progress(args)
-        outs = regenerate_samples(args.output, formats,
+        outs = regenerate_samples(args.output, formats or FORMATS,
                                   progress=(lambda n: print(f"simulating {n} ...", file=sys.stderr))
                                   if show else None)
         summaries = [o.summary for o in outs]
@@ -97,7 +122,8 @@ def run(args) -> int:
         return 0
     if not args.mission:
         raise ConfigError("sample: give a mission file or built-in name (see --list), or --all")
-    mission = resolve_mission(args.mission)
+    rov = _rov_mission(args.mission)
+    mission = rov if rov is not None else resolve_mission(args.mission)
     bar = None
     if want_progress(args):
         from tqdm import tqdm
@@ -109,7 +135,13 @@ def run(args) -> int:
             bar.n = done
             bar.refresh()
 
-    out = generate_sample(mission, args.output, formats, seed=args.seed, progress=progress)
+    if rov is not None:
+        from mares_logs.sim.ardusub.samples import generate_rov_sample
+
+        out = generate_rov_sample(mission, args.output, formats or ROV_FORMATS, seed=args.seed,
+                                  progress=progress)
+    else:
+        out = generate_sample(mission, args.output, formats or FORMATS, seed=args.seed, progress=progress)
     if bar is not None:
         bar.close()
     if args.json:
