@@ -63,7 +63,8 @@ def test_required_surge_enters_the_arcsin_bound(tmp_path):
 
 def test_thruster_without_pitch_authority_is_refused(mdl):
     vp = load_vehicle()
-    flat = replace(vp, thrusters=replace(vp.thrusters, x_bow_m=1e-5))  # the file needs x_bow > 0
+    flat = replace(vp, thrusters=tuple(replace(t, position_m=(1e-5, 0.0, 0.0)) if t.name == "bow" else t
+                                        for t in vp.thrusters))  # the file needs x_bow > 0
     with pytest.raises(ConfigError, match="S_q M⁻¹ P_vi"):
         load_degraded_config(model=VerticalModel.from_params(flat))
     with pytest.raises(ConfigError, match="effectiveness_min"):
@@ -153,7 +154,7 @@ def test_force_pitches_the_way_theta_d_asks(mdl, mode, index, x_attr):
     assert -x_i * (f[index] - zero[index]) < 0
     other = STERN if index == BOW else BOW
     assert f[other] == 0.0
-    assert abs(f[index]) <= mdl.params.thrusters.vertical_limit_n
+    assert abs(f[index]) <= mdl.params.vertical_pair.vertical_limit_n
 
 
 def test_force_realises_the_commanded_pitch_acceleration(mdl):

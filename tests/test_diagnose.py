@@ -78,10 +78,14 @@ def test_corrected_vehicle_file_loads_and_reduces_innovations(tmp_path):
     path = tmp_path / "corrected.toml"
     path.write_text(text, encoding="utf-8")
     loaded = load_vehicle(path)
-    for t in ("rigid_body", "damping", "thrusters", "sensors"):
-        a, b = getattr(loaded, t), getattr(vc, t)
-        for k, v in vars(b).items():
-            assert getattr(a, k) == pytest.approx(v, rel=1e-5, abs=1e-9), (t, k)
+    for k, v in vars(vc.rigid_body).items():
+        assert getattr(loaded.rigid_body, k) == pytest.approx(v, rel=1e-5, abs=1e-9), k
+    for k, v in vars(vc.sensors).items():
+        assert getattr(loaded.sensors, k) == (v if v is None else pytest.approx(v, rel=1e-5, abs=1e-9)), k
+    for k, v in vc.damping.as_dict().items():
+        assert loaded.damping.as_dict()[k] == pytest.approx(v, rel=1e-5, abs=1e-9), k
+    for a, b in zip(loaded.thrusters, vc.thrusters):
+        assert a.gain == pytest.approx(b.gain, rel=1e-5), a.name
     # the EKF with the paper's state (where model errors hurt) on the part not fitted
     ana = load_analysis_config()
     paper = replace(ana, ekf=replace(ana.ekf, use_bias_states=False))

@@ -40,7 +40,8 @@ def synthetic_trace(t, gamma, p_gamma, f_stern=None, f_bow=None, theta=None, z=N
                                                               "heave_mps"),
                  innovation=inn, innovation_var=inn.copy(), nis=np.zeros(N), nis_dof=np.full(N, 3),
                  f_stern_cmd_n=fs, f_bow_cmd_n=fb, surge_mps=np.zeros(N),
-                 config={"vehicle": {"thrusters": {"vertical_limit_n": 15.0}}})
+                 config={"vehicle": {"thrusters": [{"name": n, "max_forward_n": 15.0, "max_reverse_n": 15.0}
+                                                     for n in ("stern", "bow")]}})
 
 
 def step_gamma(t, t_fault, thruster=1, size=1.0, sd=0.1):

@@ -21,7 +21,7 @@ def test_real_mavlink_logs_ingest(real_logs, vehicle, name):
     d = res.frame.data
     for col in ("depth_m", "pitch_rad", "pitch_rate_rad_s", "thrust_bow_n", "mode"):
         assert d[col].notna().sum() > 0, col
-    lim = 2 * vehicle.thrusters.vertical_limit_n  # ArduSub presets: the sum of a thruster pair
+    lim = 2 * vehicle.vertical_pair.vertical_limit_n  # ArduSub presets: the sum of a thruster pair
     for col in ("thrust_bow_n", "thrust_stern_n"):
         if col in d:
             v = d[col].dropna()

@@ -59,7 +59,7 @@ def test_tlog_thrusters_pwm_in_range_and_unused_zero(real_logs, vehicle):
     for i in (9, 10):  # unused outputs read 0 (11+ drive lights and the camera mount here)
         assert s.fields[f"servo{i}_raw"].max() == 0
     f = vehicle.thrust_curve.force(s.fields["servo5_raw"].astype(float))
-    lim = vehicle.thrusters.vertical_limit_n
+    lim = vehicle.vertical_pair.vertical_limit_n
     assert np.all(np.abs(f) <= lim)
     # + force (pushes down) exactly where the pulse is above neutral + dead band
     assert np.all((f > 0) == (s.fields["servo5_raw"] > 1525))

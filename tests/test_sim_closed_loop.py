@@ -15,16 +15,22 @@ from mares_logs.sim.plant import Plant
 from mares_logs.vehicle import VerticalModel, f_full
 
 
-def test_plant_equations_match_the_vehicle_model(model):
+def test_plant_step_is_rk4_of_the_vehicle_model(model):
+    """The compiled 6-DOF plant, restricted to MARES's vertical plane, takes the same RK4 step
+    as the vertical-plane view of the model (lag at rest at the command, no waves, no surface)."""
+    from mares_logs.numerics import rk4_step
+
     plant = Plant(model, waves=None, surface=False)
     rng = np.random.default_rng(0)
     for _ in range(20):
         x = rng.normal(size=5) * [2, 0.3, 0.8, 0.3, 0.3] + [5, 0, 0, 0, 0]
         f = rng.normal(size=4) * 10
+        f[1] = f[0]  # equal horizontal forces: no yaw moment (MARES's controllers share surge equally)
         s = list(x) + list(f)
-        d = plant.deriv(0.0, s, tuple(f), (1.0, 0.0, 1.0, 0.0))
-        np.testing.assert_allclose(d[:5], f_full(0.0, x, f, model), rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(d[5:], 0.0, atol=1e-12)  # at the command: lag at rest
+        out = plant.step(0.0, s, 0.02, tuple(f), (1.0, 0.0, 1.0, 0.0))
+        ref = rk4_step(f_full, 0.0, x, 0.02, f, model)
+        np.testing.assert_allclose(out[:5], ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out[5:], f, atol=1e-12)  # at the command: lag at rest
 
 
 def test_healthy_dive_tracks_its_reference():

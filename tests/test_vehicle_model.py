@@ -24,7 +24,9 @@ from mares_logs.vehicle.dynamics import BOW, STERN
 
 
 def _replace(vp, section, **changes):
-    return dataclasses.replace(vp, **{section: dataclasses.replace(getattr(vp, section), **changes)})
+    part = getattr(vp, section)
+    new = part.with_values(**changes) if hasattr(part, "with_values") else dataclasses.replace(part, **changes)
+    return dataclasses.replace(vp, **{section: new})
 
 
 def _simulate(mdl, x0, f, seconds, dt=0.01):
@@ -133,7 +135,7 @@ def test_checks_reject_bad_vehicles(vehicle):
     bad = _replace(vehicle, "added_mass", Z_qdot_kg_m=-3.0)  # M no longer symmetric
     assert any("symmetric" in p for p in check_vehicle(bad))
     bad = _replace(vehicle, "rigid_body", buoyancy_margin_n=40.0)
-    assert any("buoyancy margin" in p for p in check_vehicle(bad))
+    assert any("trim not reachable in heave" in p for p in check_vehicle(bad))
     bad = _replace(vehicle, "added_mass", M_qdot_kg_m2=-1e9)  # huge inertia: thrusters can't pitch
     assert any("pitch effect" in p for p in check_vehicle(bad))
 

@@ -17,7 +17,7 @@ the corrected file with no extra code. In the heave/pitch rows of eq. 3 (method.
 | depth_x_m            | x_s′ [m] | sensors.depth_x_m (lever arm, + forward)     | file's  |
 | heave_damping_scale  | k_Zd   | damping.Z_w, Z_ww, Z_qq × k_Zd                  | 1 |
 | pitch_damping_scale  | k_Md   | damping.M_q, M_qq, M_ww × k_Md                  | 1 |
-| gain_stern, gain_bow | g_i    | thrusters.gain_stern / gain_bow (delivered/commanded) | file's |
+| gain_stern, gain_bow | g_i    | vertical_pair.gain_stern / gain_bow (delivered/commanded) | file's |
 | heave_lift_scale     | k_Zl   | damping.Z_uw, Z_uq × k_Zl (forward-speed terms) | 1 |
 | pitch_lift_scale     | k_Ml   | damping.M_uw, M_uq × k_Ml                       | 1 |
 | added_mass_scale     | k_A    | added_mass.Z_wdot, Z_qdot, M_wdot, M_qdot × k_A | 1 |
@@ -73,8 +73,8 @@ def nominal_values(vp: VehicleParams) -> dict[str, float]:
         "depth_x_m": float(vp.sensors.depth_x_m),
         "heave_damping_scale": 1.0,
         "pitch_damping_scale": 1.0,
-        "gain_stern": float(vp.thrusters.gain_stern),
-        "gain_bow": float(vp.thrusters.gain_bow),
+        "gain_stern": float(vp.vertical_pair.gain_stern),
+        "gain_bow": float(vp.vertical_pair.gain_bow),
         "heave_lift_scale": 1.0,
         "pitch_lift_scale": 1.0,
         "added_mass_scale": 1.0,
@@ -89,15 +89,15 @@ def corrected_vehicle(
     v = {**nominal_values(vp), **values}
     rb, d = vp.rigid_body, vp.damping
     dB, dM = v["buoyancy_n"], v["pitch_trim_nm"]
-    rb2 = replace(rb, buoyancy_margin_n=rb.buoyancy_margin_n + dB, x_G_m=rb.x_G_m - dM / rb.W)
+    rb2 = replace(rb, buoyancy_margin_n=rb.buoyancy_margin_n + dB,
+                  r_G_m=(rb.x_G_m - dM / rb.W, *rb.r_G_m[1:]))
     kz, km, lz, lm = (
         v["heave_damping_scale"],
         v["pitch_damping_scale"],
         v["heave_lift_scale"],
         v["pitch_lift_scale"],
     )
-    d2 = replace(
-        d,
+    d2 = d.with_values(
         Z_w_kg_s=d.Z_w_kg_s * kz,
         Z_ww_kg_m=d.Z_ww_kg_m * kz,
         Z_qq_kg_m=d.Z_qq_kg_m * kz,
@@ -110,15 +110,12 @@ def corrected_vehicle(
         M_uq_kg_m_rad=d.M_uq_kg_m_rad * lm,
     )
     a, ka = vp.added_mass, v["added_mass_scale"]
-    am = replace(
-        a,
+    am = a.with_values(
         Z_wdot_kg=a.Z_wdot_kg * ka,
         Z_qdot_kg_m=a.Z_qdot_kg_m * ka,
         M_wdot_kg_m=a.M_wdot_kg_m * ka,
         M_qdot_kg_m2=a.M_qdot_kg_m2 * ka,
     )
-    th = replace(vp.thrusters, gain_stern=v["gain_stern"], gain_bow=v["gain_bow"])
-    se = replace(vp.sensors, depth_x_m=v["depth_x_m"])
-    return replace(
-        vp, rigid_body=rb2, damping=d2, added_mass=am, thrusters=th, sensors=se, name=vp.name + name_suffix
-    )
+    se = replace(vp.sensors, depth_position_m=(v["depth_x_m"], *vp.sensors.depth_position_m[1:]))
+    vp2 = vp.with_thruster_gains({"stern": v["gain_stern"], "bow": v["gain_bow"]})
+    return replace(vp2, rigid_body=rb2, damping=d2, added_mass=am, sensors=se, name=vp.name + name_suffix)

@@ -198,7 +198,7 @@ def build_fit_data(
     udot = np.gradient(u, dt) if n > 1 else np.zeros(n)
     if cfg.surge_smooth_s > 0 and tu.size:
         udot = _smooth(udot, max(int(round(cfg.surge_smooth_s / dt)), 1))
-    tau = float(vehicle.thrusters.time_constant_s)
+    tau = float(vehicle.vertical_pair.time_constant_s)
     fls = S.lag_response(np.ascontiguousarray(fcs), dt, tau, float(fcs[0]))
     flb = S.lag_response(np.ascontiguousarray(fcb), dt, tau, float(fcb[0]))
 

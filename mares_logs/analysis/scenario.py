@@ -94,7 +94,7 @@ def scenario_figures(res: SimResult, switch_s: float | None, detection: dict | N
     ft, fd = res.frame.series("depth_m")
     ref_at_ft = np.interp(ft, t, zd)
     logged = (fd - ref_at_ft)[ft >= start]
-    lim = res.vehicle.thrusters.vertical_limit_n
+    lim = res.vehicle.vertical_pair.vertical_limit_n
     fb = tr["f_cmd_bow"].to_numpy()[sel]
     th = tr["theta"].to_numpy()[sel]
     fault = res.ground_truth["faults"][0] if res.ground_truth["faults"] else None

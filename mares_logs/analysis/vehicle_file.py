@@ -11,82 +11,85 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+
 from .. import config
 from ..vehicle import VehicleParams
 
-#: (table, key) of every vehicle-file value a correction can change
-KEYS = (
-    ("rigid_body", "buoyancy_margin_n"),
-    ("rigid_body", "x_G_m"),
-    ("damping", "Z_w_kg_s"),
-    ("damping", "Z_ww_kg_m"),
-    ("damping", "Z_qq_kg_m"),
-    ("damping", "M_q_kg_m2_s"),
-    ("damping", "M_qq_kg_m2"),
-    ("damping", "M_ww_kg"),
-    ("damping", "Z_uw_kg_m"),
-    ("damping", "Z_uq_kg_rad"),
-    ("damping", "M_uw_kg"),
-    ("damping", "M_uq_kg_m_rad"),
-    ("thrusters", "gain_stern"),
-    ("thrusters", "gain_bow"),
-    ("sensors", "depth_x_m"),
-    ("added_mass", "Z_wdot_kg"),
-    ("added_mass", "Z_qdot_kg_m"),
-    ("added_mass", "M_wdot_kg_m"),
-    ("added_mass", "M_qdot_kg_m2"),
-)
+
+def _changes(nominal: VehicleParams, corrected: VehicleParams) -> dict[tuple[str, str], tuple]:
+    """{(block, key): (old, new)} for every vehicle-file value that differs; block is a table
+    name or ``thruster:<name>`` for a [[thruster]] entry."""
+    want: dict[tuple[str, str], tuple] = {}
+
+    def differ(a, b) -> bool:
+        a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
+        return bool(np.any(np.abs(a - b) > 1e-12 * np.maximum(1.0, np.abs(a))))
+
+    for key in ("buoyancy_margin_n", "r_G_m"):
+        old, new = getattr(nominal.rigid_body, key), getattr(corrected.rigid_body, key)
+        if differ(old, new):
+            want[("rigid_body", key)] = (old, new)
+    for table in ("damping", "added_mass"):
+        old_d, new_d = getattr(nominal, table).as_dict(), getattr(corrected, table).as_dict()
+        for key, new in new_d.items():
+            old = old_d.get(key, 0.0)
+            if differ(old, new):
+                want[(table, key)] = (old, new)
+    if differ(nominal.sensors.depth_position_m, corrected.sensors.depth_position_m):
+        want[("sensors", "depth_position_m")] = (nominal.sensors.depth_position_m, corrected.sensors.depth_position_m)
+    for t_old, t_new in zip(nominal.thrusters, corrected.thrusters):
+        if differ(t_old.gain, t_new.gain):
+            want[(f"thruster:{t_old.name}", "gain")] = (t_old.gain, t_new.gain)
+    return want
 
 
-def _fmt(v: float) -> str:
+def _fmt(v) -> str:
+    if isinstance(v, tuple | list | np.ndarray):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return repr(float(f"{v:.6g}"))
 
 
 def render_corrected(
     original_text: str, nominal: VehicleParams, corrected: VehicleParams, header: list[str]
 ) -> str:
-    """The original TOML text with corrected values; keys absent from it are appended to their table."""
-    lines = original_text.splitlines()
-    table = ""
+    """The original TOML text with corrected values; keys absent from it are appended to their block."""
+    want = _changes(nominal, corrected)
     seen: set[tuple[str, str]] = set()
-    want = {}
-    for t, k in KEYS:
-        old = getattr(getattr(nominal, t), k)
-        new = getattr(getattr(corrected, t), k)
-        if abs(new - old) > 1e-12 * max(1.0, abs(old)):
-            want[(t, k)] = (old, new)
-    out = []
-    for line in lines:
-        m = re.match(r"\s*\[([A-Za-z_]+)\]\s*(#.*)?$", line)
+    block = ""
+    out: list[str] = []
+    for line in original_text.splitlines():
+        m = re.match(r"\s*(\[\[?)([A-Za-z_][A-Za-z0-9_.]*)\]\]?\s*(#.*)?$", line)
         if m:
-            # before leaving a table, add its changed keys that were not in the file
-            out.extend(_missing(table, want, seen))
-            table = m.group(1)
+            # before leaving a block, add its changed keys that were not in the file
+            out.extend(_missing(block, want, seen))
+            block = "thruster:?" if m.group(1) == "[[" and m.group(2) == "thruster" else m.group(2)
             out.append(line)
             continue
         m = re.match(r"(\s*)([A-Za-z_][A-Za-z0-9_]*)(\s*=\s*)([^#]*?)(\s*)(#.*)?$", line)
-        if m and (table, m.group(2)) in want:
-            old, new = want[(table, m.group(2))]
-            seen.add((table, m.group(2)))
+        if m and block == "thruster:?" and m.group(2) == "name":
+            block = "thruster:" + m.group(4).strip().strip('"').strip("'")
+        if m and (block, m.group(2)) in want:
+            old, new = want[(block, m.group(2))]
+            seen.add((block, m.group(2)))
             out.append(
                 f"{m.group(1)}{m.group(2)}{m.group(3)}{_fmt(new)}  # diagnose: was {_fmt(old)}"
                 + (f"; {m.group(6).lstrip('#').strip()}" if m.group(6) else "")
             )
             continue
         out.append(line)
-    out.extend(_missing(table, want, seen))
-    extra_tables = sorted({t for (t, k) in want if (t, k) not in seen})
-    for t in extra_tables:
+    out.extend(_missing(block, want, seen))
+    for t in sorted({b for (b, k) in want if (b, k) not in seen and not b.startswith("thruster:")}):
         out.append(f"\n[{t}]")
         out.extend(_missing(t, want, seen))
     return "\n".join([*("# " + h if h else "#" for h in header), "", *out]) + "\n"
 
 
-def _missing(table, want, seen):
+def _missing(block, want, seen):
     add = []
-    for (t, k), (old, new) in want.items():
-        if t == table and (t, k) not in seen:
-            seen.add((t, k))
+    for (b, k), (old, new) in want.items():
+        if b == block and (b, k) not in seen:
+            seen.add((b, k))
             add.append(f"{k} = {_fmt(new)}  # diagnose: added (default {_fmt(old)})")
     return add
 

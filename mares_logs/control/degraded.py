@@ -141,8 +141,8 @@ class OneThrusterController:
         MiP = model.M_inv @ model.P  # S_q M⁻¹ P_h f_h = c_h f_h for f_port = f_stbd = f_h
         self._c_h = float(MiP[2, PORT] + MiP[2, STBD])
         self._nom = NominalTerms(model)
-        self._lim_v = float(model.params.thrusters.vertical_limit_n)
-        self._lim_h = float(model.params.thrusters.horizontal_limit_n)
+        self._lim_v = float(model.params.vertical_pair.vertical_limit_n)
+        self._lim_h = float(model.params.vertical_pair.horizontal_limit_n)
         self._m11 = float(model.M[0, 0])
         self._x_s = float(model.params.sensors.depth_x_m)
         self._obs = HeaveObserver(model, g.depth_filter_alpha, g.depth_filter_beta)

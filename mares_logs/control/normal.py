@@ -103,7 +103,7 @@ class NormalController:
             tuple(float(v) for v in row) for row in np.linalg.inv(model.P[1:, 2:]))  # B_v⁻¹
         self._nom = NominalTerms(model)
         self._obs = HeaveObserver(model, g.depth_filter_alpha, g.depth_filter_beta)
-        lim = model.params.thrusters
+        lim = model.params.vertical_pair
         self._lim_h, self._lim_v = lim.horizontal_limit_n, lim.vertical_limit_n
         self.reset()
 

@@ -130,7 +130,7 @@ class Reconfigurer:
                  analysis: AnalysisConfig | None = None, *, raise_surge: bool = True):
         analysis = analysis or AnalysisConfig()
         self.ekf = AugmentedEKF(vehicle, analysis.ekf)
-        self.detector = StreamingDetector(analysis.detector, vehicle.thrusters.vertical_limit_n)
+        self.detector = StreamingDetector(analysis.detector, vehicle.vertical_pair.vertical_limit_n)
         self.controllers = dict(controllers)
         self.raise_surge = raise_surge
         self.trace = SupervisorTrace()

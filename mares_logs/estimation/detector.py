@@ -174,6 +174,13 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1)))
 
 
+def _vertical_limit_n(vehicle: dict) -> float:
+    """Smallest force limit [N] of the stern and bow thrusters in a recorded vehicle configuration."""
+    lims = [min(t["max_forward_n"], t["max_reverse_n"]) for t in vehicle.get("thrusters", ())
+            if isinstance(t, dict) and t.get("name") in ("stern", "bow")]
+    return float(min(lims)) if lims else float("inf")
+
+
 def _stretches(t: np.ndarray, mask: np.ndarray, min_s: float) -> list[tuple[int, int]]:
     out = []
     for a, b in _runs(mask):
@@ -255,7 +262,7 @@ def undecidable_stretches(trace: Trace, cfg: DetectorConfig) -> tuple[list[Undec
                                      f"{name} thruster idle (|f_cmd| < {cfg.idle_force_n:g} N): "
                                      f"γ_{name[0]} unobservable"))
     # outside the model's validity
-    lim = float(trace.config.get("vehicle", {}).get("thrusters", {}).get("vertical_limit_n", np.inf))
+    lim = _vertical_limit_n(trace.config.get("vehicle", {}))
     at_lim = [np.abs(f) >= cfg.saturation_fraction * lim for f in (trace.f_stern_cmd_n, trace.f_bow_cmd_n)]
     sat = {"both": at_lim[0] & at_lim[1], "any": at_lim[0] | at_lim[1],
            "off": np.zeros(t.size, bool)}[cfg.saturation]

@@ -127,7 +127,7 @@ class AugmentedEKF:
         self.qc = process_noise(self.cfg)
         self.R = measurement_noise(self.cfg, vehicle)
         self.use_heave = self.cfg.use_heave
-        self.tau = float(vehicle.thrusters.time_constant_s) if self.cfg.thruster_lag else 0.0
+        self.tau = float(vehicle.vertical_pair.time_constant_s) if self.cfg.thruster_lag else 0.0
         self.max_step = float(self.cfg.max_step_s)
         self.t = 0.0
         self._inn = np.empty(len(MEASUREMENTS))  # reused output buffers of update()

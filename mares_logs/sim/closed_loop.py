@@ -212,7 +212,7 @@ def simulate(
     profiles: dict[str, FaultProfile] = {th: Healthy() for th in VERTICAL_THRUSTERS}
     for f in mission.faults:
         profiles[f.thruster] = f.profile()
-    lim_v, lim_h = vp.thrusters.vertical_limit_n, vp.thrusters.horizontal_limit_n
+    lim_v, lim_h = vp.vertical_pair.vertical_limit_n, vp.vertical_pair.horizontal_limit_n
 
     z0 = (mission.initial_depth_m if mission.initial_depth_m is not None
           else floating_depth(pmdl.W, pmdl.B, pvp.rigid_body.diameter_m))
@@ -432,9 +432,9 @@ def ground_truth(mission: Mission, vp: VehicleParams, pvp: VehicleParams, plan: 
         "vehicle_name": vp.name,
         "vehicle_hash": config.config_hash(_strip_source(vp)),
         "plant_vehicle_hash": config.config_hash(_strip_source(pvp)),
-        "thrust_limits_n": {"vertical": vp.thrusters.vertical_limit_n,
-                            "horizontal": vp.thrusters.horizontal_limit_n},
-        "thruster_time_constant_s": pvp.thrusters.time_constant_s,
+        "thrust_limits_n": {"vertical": vp.vertical_pair.vertical_limit_n,
+                            "horizontal": vp.vertical_pair.horizontal_limit_n},
+        "thruster_time_constant_s": pvp.vertical_pair.time_constant_s,
     }
 
 

@@ -32,13 +32,13 @@ def plant_vehicle(nominal: VehicleParams, errors: PlantErrors,
     """The vehicle the plant simulates: ``nominal`` with the injected model errors."""
     rb = replace(nominal.rigid_body,
                  buoyancy_margin_n=nominal.rigid_body.buoyancy_margin_n + errors.buoyancy_delta_n)
-    d, s = nominal.damping, errors.damping_scale
-    damping = replace(d, Z_w_kg_s=d.Z_w_kg_s * s, Z_ww_kg_m=d.Z_ww_kg_m * s, Z_qq_kg_m=d.Z_qq_kg_m * s,
-                      M_q_kg_m2_s=d.M_q_kg_m2_s * s, M_qq_kg_m2=d.M_qq_kg_m2 * s, M_ww_kg=d.M_ww_kg * s)
-    a, k = nominal.added_mass, errors.added_mass_scale
-    added = replace(a, Z_wdot_kg=a.Z_wdot_kg * k, Z_qdot_kg_m=a.Z_qdot_kg_m * k,
-                    M_wdot_kg_m=a.M_wdot_kg_m * k, M_qdot_kg_m2=a.M_qdot_kg_m2 * k)
-    sensors = nominal.sensors if depth_x_m is None else replace(nominal.sensors, depth_x_m=depth_x_m)
+    # damping and added-mass errors scale every DOF but surge (whose drag the speed controller
+    # absorbs); lift (product) terms stay: for MARES exactly the heave/pitch terms Z_w, Z_ww, Z_qq,
+    # M_q, M_qq, M_ww and Z_ẇ, Z_q̇, M_ẇ, M_q̇ (sway/roll/yaw ones do not move in its missions)
+    damping = nominal.damping.scaled(errors.damping_scale, kinds=("linear", "quadratic"), skip_rows=(0,))
+    added = nominal.added_mass.scaled(errors.added_mass_scale, kinds=("added",), skip_rows=(0,))
+    sensors = nominal.sensors if depth_x_m is None else replace(
+        nominal.sensors, depth_position_m=(depth_x_m, *nominal.sensors.depth_position_m[1:]))
     return replace(nominal, rigid_body=rb, damping=damping, added_mass=added, sensors=sensors,
                    name=nominal.name + " [plant]" if errors.any else nominal.name)
 

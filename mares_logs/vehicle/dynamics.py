@@ -30,6 +30,14 @@ f_i and pitch moment −x_i f_i; horizontal thrusters give surge force only (z_h
          [0, 0,  1,        1     ],
          [0, 0, −x_stern, −x_bow ]]
 
+This module is the vertical-plane VIEW of the one 6-DOF model (:mod:`.model`): M, P and the
+coefficients below are the surge/heave/pitch rows and columns of the 6-DOF M and B, and
+:func:`generalized_force`, :func:`f_full`, :func:`f_reduced` and :func:`jacobian_reduced`
+evaluate the 6-DOF equations with v = p = r = 0 and φ = ψ = 0. The paper's controllers
+(eq. 20–26) read this view; nothing here writes the equations a second time except the
+small 3×3 matrix helpers the controllers' derivations name (C, D, g), which a test checks
+against the 6-DOF model.
+
 All functions are pure: they read a :class:`VerticalModel` (constants precomputed once
 from :class:`~mares_logs.vehicle.params.VehicleParams`) and return new arrays.
 """
@@ -40,6 +48,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _kernels6 as K6
+from .model import ReducedModel, SixDofModel
+from .model import generalized_force as generalized_force6
 from .params import VehicleParams
 
 # indices into the full simulation state x = [z, θ, u, w, q]
@@ -53,6 +64,9 @@ class VerticalModel:
     """Constants of the vertical-plane model, derived once from the vehicle file."""
 
     params: VehicleParams
+    six: SixDofModel  # the 6-DOF model this is a view of
+    reduced: ReducedModel  # heave + pitch, u an input (the paper's estimator model)
+    order: tuple[int, int, int, int]  # indices of port, stbd, stern, bow in the vehicle's thruster list
     m: float
     W: float  # weight [N]
     B: float  # buoyancy [N]
@@ -80,8 +94,12 @@ class VerticalModel:
     @classmethod
     def from_params(cls, p: VehicleParams) -> VerticalModel:
         rb, d = p.rigid_body, p.damping
-        M = mass_matrix(p)
-        P = allocation(p)
+        six = SixDofModel.from_params(p)
+        names = p.thruster_names
+        p.vertical_pair  # noqa: B018 -- raises a clear error when there is no stern/bow pair
+        order = tuple(names.index(n) if n in names else -1 for n in ("port", "stbd", "stern", "bow"))
+        M = mass_matrix(p, six)
+        P = allocation(p, six)
         for a in (M, P):
             a.setflags(write=False)
         M_inv = np.linalg.inv(M)
@@ -89,44 +107,51 @@ class VerticalModel:
         M_inv.setflags(write=False)
         M_wq_inv.setflags(write=False)
         return cls(
-            params=p, m=rb.mass_kg, W=rb.W, B=rb.B, x_G=rb.x_G_m, z_G=rb.z_G_m, x_B=rb.x_B_m,
+            params=p, six=six, reduced=ReducedModel.from_model(six, ("heave", "pitch")), order=order,
+            m=rb.mass_kg, W=rb.W, B=rb.B, x_G=rb.x_G_m, z_G=rb.z_G_m, x_B=rb.x_B_m,
             z_B=rb.z_B_m, M=M, M_inv=M_inv, M_wq_inv=M_wq_inv, P=P,
-            X_uu=d.X_uu_kg_m, Z_w=d.Z_w_kg_s, Z_ww=d.Z_ww_kg_m, Z_qq=d.Z_qq_kg_m, Z_uw=d.Z_uw_kg_m,
-            Z_uq=d.Z_uq_kg_rad, M_q=d.M_q_kg_m2_s, M_qq=d.M_qq_kg_m2, M_ww=d.M_ww_kg, M_uw=d.M_uw_kg,
-            M_uq=d.M_uq_kg_m_rad,
+            X_uu=d.get("X_uu"), Z_w=d.get("Z_w"), Z_ww=d.get("Z_ww"), Z_qq=d.get("Z_qq"), Z_uw=d.get("Z_uw"),
+            Z_uq=d.get("Z_uq"), M_q=d.get("M_q"), M_qq=d.get("M_qq"), M_ww=d.get("M_ww"), M_uw=d.get("M_uw"),
+            M_uq=d.get("M_uq"),
         )
+
+    def thruster_vector(self, f4) -> np.ndarray:
+        """Forces f = [port, stbd, stern, bow] as a vector in the vehicle's thruster order."""
+        out = np.zeros(len(self.params.thrusters))
+        for k, i in enumerate(self.order):
+            if i >= 0:
+                out[i] = f4[k]
+        return out
 
     @property
     def x_stern(self) -> float:
-        return self.params.thrusters.x_stern_m
+        return self.params.vertical_pair.x_stern_m
 
     @property
     def x_bow(self) -> float:
-        return self.params.thrusters.x_bow_m
+        return self.params.vertical_pair.x_bow_m
 
 
 # --- the matrices of eq. 3 -------------------------------------------------------------
-def mass_matrix(p: VehicleParams) -> np.ndarray:
-    """M = M_RB + M_A (3×3) for ν = [u, w, q]."""
-    rb, am = p.rigid_body, p.added_mass
-    m = rb.mass_kg
-    return np.array([
-        [m - am.X_udot_kg, 0.0, m * rb.z_G_m],
-        [0.0, m - am.Z_wdot_kg, -m * rb.x_G_m - am.Z_qdot_kg_m],
-        [m * rb.z_G_m, -m * rb.x_G_m - am.M_wdot_kg_m, rb.I_yy_kg_m2 - am.M_qdot_kg_m2],
-    ])
+_VP = [0, 2, 4]  # surge, heave, pitch rows/columns of the 6-DOF model
 
 
-def allocation(p: VehicleParams) -> np.ndarray:
-    """P (3×4) for f = [f_port, f_stbd, f_stern, f_bow]; the vertical columns carry the
-    thruster gains g_i of the vehicle file (delivered force g_i f_i, default 1)."""
-    th = p.thrusters
-    gs, gb = th.gain_stern, th.gain_bow
-    return np.array([
-        [1.0, 1.0, 0.0, 0.0],
-        [0.0, 0.0, gs, gb],
-        [0.0, 0.0, -th.x_stern_m * gs, -th.x_bow_m * gb],
-    ])
+def mass_matrix(p: VehicleParams, six: SixDofModel | None = None) -> np.ndarray:
+    """M = M_RB + M_A (3×3) for ν = [u, w, q]: the surge/heave/pitch block of the 6-DOF M."""
+    six = six or SixDofModel.from_params(p)
+    return np.array(six.M[np.ix_(_VP, _VP)])
+
+
+def allocation(p: VehicleParams, six: SixDofModel | None = None) -> np.ndarray:
+    """P (3×4) for f = [f_port, f_stbd, f_stern, f_bow]: the surge/heave/pitch rows of the
+    6-DOF thruster matrix B (gains included), columns in that order (0 for a missing one)."""
+    six = six or SixDofModel.from_params(p)
+    names = p.thruster_names
+    P = np.zeros((3, 4))
+    for k, n in enumerate(("port", "stbd", "stern", "bow")):
+        if n in names:
+            P[:, k] = six.B[_VP, names.index(n)]
+    return P
 
 
 def coriolis(nu: np.ndarray, mdl: VerticalModel) -> np.ndarray:
@@ -161,18 +186,15 @@ def restoring(theta: float, mdl: VerticalModel) -> np.ndarray:
     ])
 
 
-def generalized_force(nu: np.ndarray, theta: float, f: np.ndarray, mdl: VerticalModel) -> np.ndarray:
-    """Right-hand side of eq. 3: −C(ν)ν − D(ν)ν − g(θ) + P f (3,)."""
+def _six(nu: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray]:
     u, w, q = nu
-    m = mdl.m
-    c_nu = np.array([m * (w * q - mdl.x_G * q * q), -m * (u * q + mdl.z_G * q * q),
-                     m * (mdl.z_G * w + mdl.x_G * u) * q])
-    tau_h = np.array([
-        mdl.X_uu * u * abs(u),
-        mdl.Z_w * w + mdl.Z_ww * w * abs(w) + mdl.Z_qq * q * abs(q) + mdl.Z_uw * u * w + mdl.Z_uq * u * q,
-        mdl.M_q * q + mdl.M_qq * q * abs(q) + mdl.M_ww * w * abs(w) + mdl.M_uw * u * w + mdl.M_uq * u * q,
-    ])
-    return -c_nu + tau_h - restoring(theta, mdl) + mdl.P @ np.asarray(f, dtype=float)
+    return np.array([0.0, 0.0, 0.0, 0.0, theta, 0.0]), np.array([u, 0.0, w, 0.0, q, 0.0])
+
+
+def generalized_force(nu: np.ndarray, theta: float, f: np.ndarray, mdl: VerticalModel) -> np.ndarray:
+    """Right-hand side of eq. 3: −C(ν)ν − D(ν)ν − g(θ) + P f (3,), from the 6-DOF model."""
+    eta6, nu6 = _six(nu, theta)
+    return generalized_force6(eta6, nu6, mdl.thruster_vector(f), mdl.six)[_VP]
 
 
 def nu_dot(nu: np.ndarray, theta: float, f: np.ndarray, mdl: VerticalModel) -> np.ndarray:
@@ -188,40 +210,34 @@ def f_full(t: float, x: np.ndarray, f: np.ndarray, mdl: VerticalModel) -> np.nda
 
 
 # --- reduced model for estimation: x = [z, θ, w, q], u given, u̇ = 0 ----------------------
+def _reduced_inputs(u: float) -> np.ndarray:
+    inp = np.zeros(12)
+    inp[6] = u
+    return inp
+
+
 def f_reduced(x: np.ndarray, f_vert: np.ndarray, u: float, mdl: VerticalModel) -> np.ndarray:
     """ẋ for x = [z, θ, w, q] with surge speed u an input (u̇ = 0) and vertical forces
-    f_vert = [f_stern, f_bow] [N]. Heave/pitch rows of eq. 3 solved with the 2×2 block of M."""
-    z, theta, w, q = x
-    r = generalized_force(np.array([u, w, q]), theta, np.array([0.0, 0.0, f_vert[0], f_vert[1]]), mdl)
-    wq_dot = mdl.M_wq_inv @ r[1:]
-    return np.array([-u * np.sin(theta) + w * np.cos(theta), q, wq_dot[0], wq_dot[1]])
+    f_vert = [f_stern, f_bow] [N]: the 6-DOF model reduced to heave + pitch (compiled kernel)."""
+    P, R = K6.pack(mdl.six), K6.pack_reduced(mdl.reduced)
+    out = np.empty(4)
+    f = mdl.thruster_vector(np.array([0.0, 0.0, f_vert[0], f_vert[1]]))
+    K6.reduced_derivative(np.asarray(x, dtype=float), f, np.zeros(2), _reduced_inputs(u), np.zeros(6), P, R, out)
+    return out
 
 
 def jacobian_reduced(
     x: np.ndarray, f_vert: np.ndarray, u: float, mdl: VerticalModel
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Analytic Jacobians of :func:`f_reduced`: (A = ∂ẋ/∂x (4×4), B = ∂ẋ/∂f_vert (4×2))."""
-    z, theta, w, q = x
-    s, c = np.sin(theta), np.cos(theta)
-    m = mdl.m
-    A = np.zeros((4, 4))
-    A[0, 1] = -u * c - w * s
-    A[0, 2] = c
-    A[1, 3] = 1.0
-    W, B = mdl.W, mdl.B
-    # ∂r/∂θ, ∂r/∂w, ∂r/∂q for r = heave/pitch rows of the generalized force
-    dr_dtheta = -np.array([(W - B) * s,
-                           (mdl.z_G * W - mdl.z_B * B) * c - (mdl.x_G * W - mdl.x_B * B) * s])
-    dr_dw = np.array([mdl.Z_w + 2 * mdl.Z_ww * abs(w) + mdl.Z_uw * u,
-                      -m * mdl.z_G * q + 2 * mdl.M_ww * abs(w) + mdl.M_uw * u])
-    dr_dq = np.array([m * u + 2 * m * mdl.z_G * q + 2 * mdl.Z_qq * abs(q) + mdl.Z_uq * u,
-                      -m * (mdl.z_G * w + mdl.x_G * u) + mdl.M_q + 2 * mdl.M_qq * abs(q) + mdl.M_uq * u])
-    Mi = mdl.M_wq_inv
-    A[2:, 1] = Mi @ dr_dtheta
-    A[2:, 2] = Mi @ dr_dw
-    A[2:, 3] = Mi @ dr_dq
+    """Jacobians of :func:`f_reduced`: (A = ∂ẋ/∂x (4×4), B = ∂ẋ/∂f_vert (4×2)), from the
+    compiled 6-DOF reduced Jacobian."""
+    P, R = K6.pack(mdl.six), K6.pack_reduced(mdl.reduced)
+    A = np.empty((4, 4))
+    K6.reduced_jacobian(np.asarray(x, dtype=float), _reduced_inputs(u), P, R, A)
+    G = K6.input_matrix(P, R)
     Bm = np.zeros((4, 2))
-    Bm[2:, :] = Mi @ mdl.P[1:, 2:]
+    Bm[2:, 0] = G[:, mdl.order[2]]
+    Bm[2:, 1] = G[:, mdl.order[3]]
     return A, Bm
 
 
