@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from _rov_helpers import vehicle_and_dynamics
 
 from mares_logs.sim.ardusub import battery as bat
 from mares_logs.sim.ardusub.controller import (
@@ -74,8 +73,7 @@ def test_every_builtin_rov_mission_loads():
 
 def test_low_battery_triggers_the_failsafe_and_surfaces():
     m = load_rov_mission(builtin_rov_missions()["rov2_low_battery"])
-    vp, dyn = vehicle_and_dynamics(m.vehicle)
-    res = simulate_rov(m, vehicle=vp, dynamics=dyn)
+    res = simulate_rov(m)
     assert [e[1:] for e in res.errors] == [(ERR_FAILSAFE_BATT, 1)]
     assert [md[1:] for md in res.modes][-2:] == [(9, 4), (2, 27)]  # SURFACE (battery), ALT_HOLD (surfaced)
     assert res.truth["z"][-1] < 0.3

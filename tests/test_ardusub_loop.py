@@ -1,7 +1,4 @@
-"""ArduSub ROV closed loop: depth hold, faults per motor, mis-set MOT_n_DIRECTION, battery.
-
-Runs on the lead's vehicle files and 6-DOF model once they are on main, on the TEST STUB of
-tests/_rov_helpers.py until then (see vehicle_and_dynamics)."""
+"""ArduSub ROV closed loop: depth hold, faults per motor, mis-set MOT_n_DIRECTION, battery."""
 
 from __future__ import annotations
 
@@ -9,7 +6,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _rov_helpers import vehicle_and_dynamics
 
 from mares_logs.sim.ardusub.loop import simulate_rov
 from mares_logs.sim.ardusub.mission import ThrusterFault, builtin_rov_missions, load_rov_mission
@@ -19,8 +15,7 @@ def run(name, **changes):
     m = load_rov_mission(builtin_rov_missions()[name])
     if changes:
         m = replace(m, **changes)
-    vp, dyn = vehicle_and_dynamics(m.vehicle)
-    return simulate_rov(m, vehicle=vp, dynamics=dyn)
+    return simulate_rov(m)
 
 
 @pytest.mark.parametrize("name", ["rov2_healthy", "heavy_healthy"])

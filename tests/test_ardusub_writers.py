@@ -9,7 +9,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _rov_helpers import vehicle_and_dynamics
 
 from mares_logs.sim.ardusub.loop import simulate_rov
 from mares_logs.sim.ardusub.mission import builtin_rov_missions, load_rov_mission
@@ -18,8 +17,7 @@ from mares_logs.sim.writers.ardusub_logs import write_rov_logs
 
 def _run(name, duration_s=30.0):
     m = replace(load_rov_mission(builtin_rov_missions()[name]), duration_s=duration_s)
-    vp, dyn = vehicle_and_dynamics(m.vehicle)
-    return simulate_rov(m, vehicle=vp, dynamics=dyn)
+    return simulate_rov(m)
 
 
 @pytest.fixture(scope="module", params=["heavy_healthy", "rov2_healthy"])
@@ -132,8 +130,7 @@ def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written):
 def test_submerged_start_logs_depth_relative_to_the_stored_surface_reference(tmp_path):
     m = load_rov_mission(builtin_rov_missions()["rov2_submerged_start"])
     m = replace(m, duration_s=10.0)
-    vp, dyn = vehicle_and_dynamics(m.vehicle)
-    res = simulate_rov(m, vehicle=vp, dynamics=dyn)
+    res = simulate_rov(m)
     msgs = read_all(write_rov_logs(res, tmp_path, formats=("tlog",))["tlog"])
     rel = np.array([g.relative_alt for g in msgs["GLOBAL_POSITION_INT"]]) / 1000.0
     a = m.ardusub

@@ -2,10 +2,12 @@
 
 Per control step k (t_k = k·dt, default 0.02 s):
 
-1. sensors due at t_k sample the plant: Bar30-class pressure at the vehicle file's depth-sensor
-   position (10 Hz), converted into ArduSub's depth with the STORED surface reference
-   (BARO2_GND_PRESS; re-tared to the current pressure whenever the computed altitude is > 0,
-   as ArduSub's update_calibration, bluerov2.md §6.2); AHRS roll/pitch/yaw and rates;
+1. sensors sample the plant: the AHRS (roll/pitch/yaw and rates, with noise) every step (the
+   attitude loop's rate; the log keeps the vehicle file's AHRS rate); the Bar30-class pressure
+   at the vehicle file's depth-sensor position at the depth rate (10 Hz), converted into
+   ArduSub's depth with the STORED surface reference (BARO2_GND_PRESS; re-tared to the
+   current pressure whenever the computed altitude is > 0, as ArduSub's update_calibration,
+   bluerov2.md §6.2);
 2. the mode: the mission's schedule, overridden (latched) by the battery failsafe
    (voltage < BATT_LOW_VOLT for BATT_LOW_TIMER → ERR 6/1, SURFACE with reason 4);
 3. the controller gives the six mixer inputs; the mixer gives out_n and PWM_n (logged);
@@ -29,13 +31,13 @@ import numpy as np
 
 from ... import config
 from ...errors import ConfigError
-from ..disturbances import WaveLoads
+from ..disturbances import WaveLoads, plant_vehicle
 from ..faults import FaultProfile, Healthy
 from . import battery as bat
 from .controller import ALT_HOLD, SURFACE, ArduSubController, Measurement, PilotReference, load_gains
 from .mission import REAL_BLUEROV2_DIRECTIONS, REAL_HEAVY_DIRECTIONS, RovMission, reference_grid
 from .mixer import FrameSpec, MotorParams, load_frame, mix, out_to_pwm
-from .plant import RovPlant, plant_model
+from .plant import RovPlant
 
 WATER_PA_PER_M = 9800.0  # ArduSub's water-baro altitude: (p_gnd − p) / (9800 · SPEC_GRAV) [BARO]
 SURFACE_DEPTH_M = 0.10  # SURFACE_DEPTH −10 cm default: "surfaced" above this depth [SBD]
@@ -87,12 +89,6 @@ def resolve_vehicle(mission: RovMission, vehicle=None):
     return load_vehicle(p if p.suffix == ".toml" else mission.vehicle)
 
 
-def _default_dynamics():
-    from ...vehicle import model
-
-    return model
-
-
 def motor_order(vp, frame: FrameSpec) -> tuple:
     """The vehicle's thrusters sorted by ArduSub motor number; must be 1..n of the frame."""
     ths = sorted(vp.thrusters, key=lambda t: t.motor)
@@ -120,13 +116,12 @@ def param_dump(frame: FrameSpec, motors: MotorParams, m: RovMission, ground_pa: 
     return p
 
 
-def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=None,
+def simulate_rov(mission: RovMission, vehicle=None, controller=None,
                  progress: Callable[[int, int], None] | None = None) -> RovResult:
-    """Run ``mission``. ``dynamics`` = module/object with ``SixDofModel.from_params`` and
-    ``state_derivative`` (default mares_logs.vehicle.model); ``controller`` = object with
-    ``reset()`` and ``step(t, Measurement, PilotReference) -> ControlStatus``."""
+    """Run ``mission`` on ``vehicle`` (VehicleParams; default the mission's vehicle file).
+    ``controller`` = any object with ``reset()`` and ``step(t, Measurement, PilotReference)
+    -> ControlStatus`` (default :class:`ArduSubController` with the mission's gain overrides)."""
     vp = resolve_vehicle(mission, vehicle)
-    dyn = dynamics if dynamics is not None else _default_dynamics()
     if getattr(vp, "ardusub_frame_config", None) is None:
         raise ConfigError(f"{vp.name}: not an ArduSub vehicle (no ardusub_frame_config in its file)")
     frame = load_frame(int(vp.ardusub_frame_config))
@@ -149,12 +144,12 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
             raise ConfigError(f"fault on '{f.thruster}': {vp.name} has thrusters {list(names)}")
         profiles[names.index(f.thruster)] = f.profile()
 
-    mdl = plant_model(dyn.SixDofModel.from_params(vp), mission.plant)
+    pvp = plant_vehicle(vp, mission.plant)
     rb = vp.rigid_body
     rho, g = rb.rho_kg_m3, rb.g_m_s2
     rng = np.random.default_rng(mission.seed)
     waves = WaveLoads(mission.waves, rng, g=g)
-    plant = RovPlant(dyn, mdl, np.array([t.time_constant_s for t in ths]), rb.height_m, waves)
+    plant = RovPlant(pvp, names, waves)
 
     dt, dt_ns, n = mission.control_dt_s, mission.dt_ns, mission.n_steps
     s, vs = mission.sensors, vp.sensors
@@ -179,8 +174,8 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
     sig_rate = pick(s.rate_sigma_rad_s, getattr(vs, "rate_sigma_rad_s", None), vs.pitch_rate_sigma_rad_s)
     n_d, n_a = n // nd + 1, n // na + 1
     noise_z = rng.normal(0.0, 1.0, n_d) * sig_z
-    noise_ang = rng.normal(0.0, 1.0, (n_a, 3)) * np.asarray(sig_ang)
-    noise_rate = rng.normal(0.0, 1.0, (n_a, 3)) * sig_rate
+    noise_ang = rng.normal(0.0, 1.0, (n + 1, 3)) * np.asarray(sig_ang)
+    noise_rate = rng.normal(0.0, 1.0, (n + 1, 3)) * sig_rate
     r_s = np.asarray(vs.depth_position_m, dtype=float)
 
     ctrl = controller if controller is not None else ArduSubController(
@@ -192,8 +187,9 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
     ground_pa = a.ground_pressure_pa if a.ground_pressure_pa is not None else a.surface_pressure_pa
     params = param_dump(frame, motors, mission, ground_pa)
     start_ns = int(round(mission.start_time_unix_s * 1e9))
-    x = np.zeros(12)
-    x[2], x[5] = mission.initial_depth_m, mission.initial_heading_rad
+    x0 = np.zeros(12)
+    x0[2], x0[5] = mission.initial_depth_m, mission.initial_heading_rad
+    s_plant = plant.initial_state(x0)
     N = len(ths)
     f_act = np.zeros(N)
     soc = mission.battery.initial_soc
@@ -230,7 +226,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
     for k in range(n + 1):
         t = k * dt_ns / 1e9
         t_rel_ns = k * dt_ns
-        eta, nu = x[:6], x[6:]
+        eta, nu = s_plant[:6], s_plant[6:12]
         phi, th = eta[3], eta[4]
         z_sensor = eta[2] - math.sin(th) * r_s[0] + math.cos(th) * math.sin(phi) * r_s[1] \
             + math.cos(th) * math.cos(phi) * r_s[2]
@@ -245,13 +241,14 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
                 pchanges.append((t_rel_ns, "BARO2_GND_PRESS", float(press)))
             held["depth"] = round(-alt, 4)
             depth_log[j] = (press, held["depth"], ground_pa)
+        # the attitude controller reads the AHRS/gyro every control step (ArduSub runs it at
+        # 400 Hz); the log only carries every na-th sample (the vehicle file's AHRS log rate)
+        ang = np.array([phi, th, eta[5]]) + noise_ang[k]
+        ang[2] = math.remainder(ang[2], 2 * math.pi)
+        rates = nu[3:] + noise_rate[k]
+        held.update(roll=ang[0], pitch=ang[1], yaw=ang[2], p=rates[0], q=rates[1], r=rates[2])
         if k % na == 0:
-            j = k // na
-            ang = np.array([phi, th, eta[5]]) + noise_ang[j]
-            ang[2] = math.remainder(ang[2], 2 * math.pi)
-            rates = nu[3:] + noise_rate[j]
-            ahrs_log[j, :3], ahrs_log[j, 3:] = ang, rates
-            held.update(roll=ang[0], pitch=ang[1], yaw=ang[2], p=rates[0], q=rates[1], r=rates[2])
+            ahrs_log[k // na, :3], ahrs_log[k // na, 3:] = ang, rates
 
         # battery failsafe (latched): voltage below BATT_LOW_VOLT for BATT_LOW_TIMER
         if a.batt_low_volt > 0 and not failsafe:
@@ -297,7 +294,6 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
         aff = [p.affine_at(t) for p in profiles]
         A = np.array([q[0] for q in aff])
         Bc = np.array([q[1] for q in aff])
-        f_next, f_mean = plant.lag(f_act, f_cmd, dt)
 
         pwm_all[k] = pwm
         ctun_all[k] = (st.target_depth_m, st.climb_target_m_s, st.depth_est_m, st.climb_est_m_s,
@@ -312,8 +308,8 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
         truth["gamma"][k] = [p.gamma_at(t) for p in profiles]
         truth["out"][k] = out
         if k < n:
-            x = plant.step(t, x, A * f_mean + Bc, dt)
-            f_act = f_next
+            s_plant = plant.step(t, s_plant, f_cmd, A, Bc, dt)
+            f_act = plant.forces(s_plant)
             current = bat.current_a(mission.battery, f_act)
             soc = bat.soc_after(mission.battery, soc, current, dt)
             volt = bat.terminal_voltage_v(mission.battery, soc, current)
@@ -342,7 +338,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
                    "des_yaw_rad": ctun_all[status_idx, 7]},
         "heartbeat": {"t_ns": tns(hb_idx), "mode": truth["mode"][hb_idx]},
     }
-    gt = ground_truth(mission, vp, names, motors, dir_true, mdl, waves)
+    gt = ground_truth(mission, vp, names, motors, dir_true, waves)
     to_abs = [(start_ns + t, *rest) for t, *rest in modes]
     return RovResult(mission=mission, vehicle=vp, frame=frame, motor_names=names, motors=motors,
                      direction_true=tuple(int(d) for d in dir_true), params=params, samples=samples,
@@ -353,7 +349,7 @@ def simulate_rov(mission: RovMission, vehicle=None, dynamics=None, controller=No
                      param_changes=[(start_ns + t, nm, v) for t, nm, v in pchanges])
 
 
-def ground_truth(m: RovMission, vp, names, motors: MotorParams, dir_true: np.ndarray, mdl,
+def ground_truth(m: RovMission, vp, names, motors: MotorParams, dir_true: np.ndarray,
                  waves: WaveLoads) -> dict[str, Any]:
     dt = m.control_dt_s
     faults = []

@@ -55,13 +55,13 @@ def summarize_rov(res: RovResult) -> dict[str, Any]:
 
 def generate_rov_sample(mission: RovMission, out_dir: str | Path, formats=None, seed: int | None = None,
                         copy_mission: bool = False, progress: Callable[[int, int], None] | None = None,
-                        vehicle=None, dynamics=None):
+                        vehicle=None):
     from ..samples import SampleOutput
     from ..writers.ardusub_logs import ROV_FORMATS, write_rov_logs
 
     if seed is not None:
         mission = mission.with_seed(seed)
-    res = simulate_rov(mission, vehicle=vehicle, dynamics=dynamics, progress=progress)
+    res = simulate_rov(mission, vehicle=vehicle, progress=progress)
     paths = write_rov_logs(res, out_dir, formats or ROV_FORMATS)
     if copy_mission and mission.source and Path(mission.source).is_file():
         dst = Path(out_dir) / f"{mission.name}.mission.toml"
