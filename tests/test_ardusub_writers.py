@@ -138,3 +138,20 @@ def test_submerged_start_logs_depth_relative_to_the_stored_surface_reference(tmp
     true0 = res.truth["sensor_depth_m"][0]
     assert rel[0] < -11.0  # not zero: the log starts at 12 m, referenced to the stored surface
     assert abs(-rel[0] - (true0 * 1000 * 9.81 / 9800 + offset)) < 0.05
+
+
+def test_committed_rov_samples_open_with_pymavlink_and_carry_their_truth(repo):
+    from mcap.reader import make_reader
+
+    from mares_logs.sim.samples import ROV_SAMPLE_NAMES
+
+    expected = {"rov2_healthy": [], "heavy_dead_m7": [("m7", "dead", 45.0)]}
+    for name in ROV_SAMPLE_NAMES:
+        for ext, must in ((".tlog", {"HEARTBEAT", "SERVO_OUTPUT_RAW", "PARAM_VALUE", "SCALED_PRESSURE2"}),
+                          (".bin", {"RCOU", "PARM", "BARO", "BAT", "CTUN", "MODE", "EV"})):
+            msgs = read_all(repo / "sample_logs" / f"{name}{ext}")
+            assert "BAD_DATA" not in msgs and must <= set(msgs), (name, ext)
+        with open(repo / "sample_logs" / f"{name}.truth.mcap", "rb") as fh:
+            md = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+        gt = json.loads(md["mares.truth"]["json"])
+        assert [(f["thruster"], f["kind"], f["onset_s"]) for f in gt["faults"]] == expected[name]

@@ -1,8 +1,9 @@
 """Sample logs: simulate a mission, write its files, summarise what happened.
 
-``regenerate_samples(out_dir)`` rebuilds the shipped ``sample_logs/`` folder (every built-in
-mission in MCAP and tlog, a copy of each mission file and a generated README.md); it is
-deterministic, so a test can compare the result with the committed files byte for byte.
+``regenerate_samples(out_dir)`` rebuilds the shipped ``sample_logs/`` folder (the MARES samples in
+MCAP and tlog, the ROV samples in tlog, DataFlash and truth MCAP, a copy of each mission file and
+a generated README.md); it is deterministic, so a test can compare the result with the committed
+files byte for byte.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from .writers import FORMATS, write_logs
 #: The shipped samples, in README order (all are built-in missions).
 SAMPLE_NAMES = ("healthy_dive", "bow_fault_hover", "stern_dead_transit", "bow_gradual_loss",
                 "healthy_buoyancy_plus5n")
+#: Shipped ArduSub ROV samples (built-in missions in mares_logs/data/missions/rov/), written
+#: after the MARES ones as tlog + DataFlash .bin + <name>.truth.mcap (mares_logs/sim/ardusub).
+ROV_SAMPLE_NAMES = ("rov2_healthy", "heavy_dead_m7")
 SETTLE_S = 20.0  # tracking statistics "after settling" skip the first dive from the surface
 
 
@@ -82,14 +86,17 @@ def generate_sample(mission: Mission, out_dir: str | Path, formats=FORMATS, seed
 
 README_HEAD = """# Sample logs
 
-Simulated MARES-like dives with known truth, written by `mares-analyze sample`. Regenerate
-this whole folder (byte for byte: same missions and seeds give the same files) with
+Simulated MARES-like dives and ArduSub ROV dives (BlueROV2, BlueROV2 Heavy) with known truth,
+written by `mares-analyze sample`. Regenerate this whole folder (byte for byte: same missions
+and seeds give the same files) with
 
     mares-analyze sample --all -o sample_logs/
 
-Each mission is in `<name>.mission.toml` (a copy of `mares_logs/data/missions/<name>.toml`);
-the injected faults and model errors are in each MCAP file's `mares.truth` metadata record,
-never in the measurement topics. Times below are seconds from the start of the log.
+Each mission is in `<name>.mission.toml` (a copy of `mares_logs/data/missions/<name>.toml`, ROVs:
+`mares_logs/data/missions/rov/<name>.toml`); the injected faults and model errors are in each
+MCAP file's `mares.truth` metadata record (ROVs: in `<name>.truth.mcap`, with the true per-motor
+forces and MOT_n_DIRECTION), never in the measurement logs. Times below are seconds from the start
+of the log.
 
 | files | what happens when |
 |---|---|
@@ -119,7 +126,8 @@ def _readme(outputs: list[SampleOutput]) -> str:
 
 def regenerate_samples(out_dir: str | Path, formats=FORMATS,
                        progress: Callable[[str], None] | None = None) -> list[SampleOutput]:
-    """Write every shipped sample into ``out_dir`` (+ README.md); returns the outputs."""
+    """Write every shipped sample into ``out_dir`` (+ README.md); returns the outputs. ``formats``
+    applies to the MARES samples; the ROV samples are always tlog + bin + truth."""
     out = Path(out_dir)
     shipped = builtin_missions()
     outputs = []
@@ -127,5 +135,13 @@ def regenerate_samples(out_dir: str | Path, formats=FORMATS,
         if progress is not None:
             progress(name)
         outputs.append(generate_sample(load_mission(shipped[name]), out, formats, copy_mission=True))
+    from .ardusub.mission import builtin_rov_missions, load_rov_mission
+    from .ardusub.samples import generate_rov_sample
+
+    rov = builtin_rov_missions()
+    for name in ROV_SAMPLE_NAMES:
+        if progress is not None:
+            progress(name)
+        outputs.append(generate_rov_sample(load_rov_mission(rov[name]), out, copy_mission=True))
     (out / "README.md").write_text(_readme(outputs), encoding="utf-8")
     return outputs

@@ -135,7 +135,9 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
         raise ConfigError(f"ardusub.misset_direction: no motor(s) {bad} on {frame.name}")
     dir_true = np.array([-d if n in a.misset_direction else d for n, d in enumerate(motors.direction, 1)],
                         dtype=float)
-    curves = [vp.curve(t.curve) for t in ths]
+    # motors grouped by thrust curve: one vectorised curve evaluation per curve and step
+    curve_groups = [(vp.curve(c), np.array([i for i, t in enumerate(ths) if t.curve == c]))
+                    for c in dict.fromkeys(t.curve for t in ths)]
     f_max = np.array([t.max_forward_n for t in ths])
     f_rev = np.array([t.max_reverse_n for t in ths])
     profiles: list[FaultProfile] = [Healthy() for _ in ths]
@@ -289,7 +291,9 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
         st = ctrl.step(t, meas, pref)
         out = mix(frame, np.asarray(st.demand), motors)
         pwm = out_to_pwm(out, motors)
-        f_curve = np.array([c.force(float(p), volt) for c, p in zip(curves, pwm)], dtype=float)
+        f_curve = np.empty(N)
+        for curve, idx in curve_groups:
+            f_curve[idx] = curve.force(pwm[idx].astype(float), volt)
         f_cmd = np.clip(dir_true * f_curve, -f_rev, f_max)
         aff = [p.affine_at(t) for p in profiles]
         A = np.array([q[0] for q in aff])
