@@ -105,26 +105,46 @@ def test_truth_mcap_holds_faults_directions_and_forces(written):
     assert len(forces) == res.samples["servo"]["t_ns"].size and len(forces[0]) == res.frame.n_motors
 
 
-def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written):
-    """ENABLE-ME for the lead: needs the ArduSub ingest of issue 12 (frame columns thrust_m1_n...).
-    Skips until the ingest produces per-motor columns."""
+def _ingest_or_skip(path, vehicle):
     from mares_logs.ingest.api import open_log
 
-    res, paths = written
     try:
-        frame = open_log(paths["bin"], vehicle=res.vehicle).frame
+        frame = open_log(path, vehicle=vehicle).frame
     except Exception as exc:  # noqa: BLE001 - any failure before the ingest branch lands
         pytest.skip(f"ingest of ArduSub logs not available yet: {exc}")
     if "thrust_m1_n" not in frame.data.columns:
         pytest.skip("thrust_m1_n is not a frame column yet (issue 12 ingest not merged)")
-    t_truth = res.truth["t_s"]
-    for i, name in enumerate(res.motor_names):
-        f_log = frame.data[f"thrust_{name}_n"].to_numpy()
-        t_log = frame.data["t_s"].to_numpy()
-        ok = np.isfinite(f_log)
-        f_sim = np.interp(t_log[ok], t_truth, res.truth["f_cmd"][:, i])
-        # the ingest uses the logged (10 Hz) battery voltage; the simulator the one of the step
-        np.testing.assert_allclose(f_log[ok], f_sim, atol=0.5)
+    return frame
+
+
+def _ingested_minus_truth(frame, res, i):
+    f_log = frame.data[f"thrust_{res.motor_names[i]}_n"].to_numpy()
+    t_log = frame.data["t_s"].to_numpy()
+    ok = np.isfinite(f_log)
+    return f_log[ok], np.interp(t_log[ok], res.truth["t_s"], res.truth["f_cmd"][:, i])
+
+
+@pytest.mark.parametrize("fmt", ["tlog", "bin"])
+def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written, fmt):
+    """Needs the ArduSub ingest of issue 12 (frame columns thrust_m1_n ...); skips until it is
+    merged. Checked on a local trial merge of ardusub-ingest (be5336a): max difference 1 mN."""
+    res, paths = written
+    frame = _ingest_or_skip(paths[fmt], res.vehicle)
+    for i in range(res.frame.n_motors):
+        f_log, f_sim = _ingested_minus_truth(frame, res, i)
+        # same T200 curve; the ingest uses the logged (10 Hz) battery voltage, the simulator the step's
+        np.testing.assert_allclose(f_log, f_sim, atol=0.05, err_msg=res.motor_names[i])
+
+
+def test_project_ingest_of_a_misset_direction_shows_the_intended_not_the_true_force(tmp_path):
+    """The log's MOT_8_DIRECTION is wrong for the wiring: read with the log's parameters, motor m8's
+    force is the one the autopilot intended, the opposite of what the thruster really gave."""
+    m = replace(load_rov_mission(builtin_rov_missions()["heavy_misset_direction_m8"]), duration_s=20.0)
+    res = simulate_rov(m)
+    frame = _ingest_or_skip(write_rov_logs(res, tmp_path, formats=("bin",))["bin"], res.vehicle)
+    f_log, f_sim = _ingested_minus_truth(frame, res, 7)
+    big = np.abs(f_sim) > 2.0
+    assert big.sum() > 20 and np.all(np.sign(f_log[big]) == -np.sign(f_sim[big]))
 
 
 def test_submerged_start_logs_depth_relative_to_the_stored_surface_reference(tmp_path):
