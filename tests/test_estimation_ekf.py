@@ -67,10 +67,10 @@ def test_reversed_thruster_gives_gamma_above_one(vehicle):
 
 def test_flipped_thruster_moment_sign_breaks_consistency(vehicle, model, healthy):
     s, good = healthy
-    P = np.array(model.P)
-    P[2, 2:] *= -1  # thrusters' pitch moment with the wrong sign
-    P.setflags(write=False)
-    wrong = replace(model, P=P)
+    B = np.array(model.six.B)
+    B[4, list(model.order[2:])] *= -1  # vertical thrusters' pitch moment with the wrong sign
+    B.setflags(write=False)
+    wrong = replace(model, six=replace(model.six, B=B))
     tr = run_ekf(s.frame, vehicle, load_analysis_config(), model=wrong)
     n, ok = trace_nis_summary(tr, probability=0.999), trace_nis_summary(good, probability=0.999)
     assert ok.consistent
@@ -172,7 +172,7 @@ def test_nis_summary_bounds():
 
 
 def test_model_override_is_used(vehicle, model):
-    heavy = replace(model, B=model.B - 20.0)
+    heavy = replace(model, six=replace(model.six, B_n=model.six.B_n - 20.0))
     a, b = AugmentedEKF(vehicle), AugmentedEKF(vehicle, model=heavy)
     for e in (a, b):
         e.reset(z=2.0)

@@ -2,11 +2,11 @@
 
 Explicit small-matrix loops instead of numpy calls: one EKF step on an 8-state filter is
 a few hundred flops, so numpy's per-call overhead (~1 µs per call, dozens of calls per
-step) would dominate. The equations are those of :mod:`mares_logs.estimation.ekf`; the
-model constants arrive packed in one float vector ``c`` (layout: :data:`C_LAYOUT`), built
-by :func:`mares_logs.estimation.ekf.pack_model` from a
-:class:`~mares_logs.vehicle.VerticalModel`, so a modified model (e.g. a flipped sign in
-the allocation P) is used exactly as given.
+step) would dominate. The vehicle dynamics are the one 6-DOF model's compiled kernels
+(:mod:`mares_logs.vehicle._kernels6`), reduced to heave + pitch with the surge speed an input;
+the model arrives packed in the tuple ``c`` built by :func:`mares_logs.estimation.ekf.pack_model`
+from a :class:`~mares_logs.vehicle.VerticalModel` (so a modified model, e.g. a flipped sign
+in B, is used exactly as given): (P, R, [i_stern, i_bow, N_thrusters], [x_s], M_SS⁻¹ B_S).
 
 State s = [z, θ, w, q, γ_s, γ_b(, b_Z, b_M)]; measurement slots (always 4, NaN = absent):
 0 depth reading [m] = z − x_s sin θ, 1 θ [rad], 2 q [rad/s], 3 w [m/s] (DVL heave).
@@ -19,75 +19,64 @@ import math
 import numpy as np
 from numba import njit
 
-C_LAYOUT = (
-    "m", "z_G", "x_G", "W_minus_B", "Mg_sin", "Mg_cos",
-    "Z_w", "Z_ww", "Z_qq", "Z_uw", "Z_uq", "M_q", "M_qq", "M_ww", "M_uw", "M_uq",
-    "Mi00", "Mi01", "Mi10", "Mi11", "Pv00", "Pv01", "Pv10", "Pv11", "x_s",
-)
+from ..vehicle import _kernels6 as K6
+
 N_MEAS = 4
 
 
 @njit(cache=True)
-def deriv(x, fs, fb, u, c, out):
-    """ṡ for the augmented state (eq. 5): kinematics (eq. 13), heave/pitch rows of eq. 3
-    with effective forces (1 − γ_i) f_i and additive biases; γ̇ = ḃ = 0 (random walks)."""
+def _forces(x, fs, fb, c, f_eff, bias):
+    """Effective thruster forces (1 − γ_i) f_i in the vehicle's thruster order and the bias vector."""
     n = x.shape[0]
-    th, w, q = x[1], x[2], x[3]
-    st, ct = math.sin(th), math.cos(th)
-    fse = (1.0 - x[4]) * fs
-    fbe = (1.0 - x[5]) * fb
-    bz = x[6] if n > 6 else 0.0
-    bm = x[7] if n > 6 else 0.0
-    m, zg, xg = c[0], c[1], c[2]
-    aw, aq = abs(w), abs(q)
-    rw = (m * u * q + m * zg * q * q + c[6] * w + c[7] * w * aw + c[8] * q * aq + c[9] * u * w
-          + c[10] * u * q + c[3] * ct + c[20] * fse + c[21] * fbe + bz)
-    rq = (-m * (zg * w + xg * u) * q + c[11] * q + c[12] * q * aq + c[13] * w * aw + c[14] * u * w
-          + c[15] * u * q - (c[4] * st + c[5] * ct) + c[22] * fse + c[23] * fbe + bm)
+    idx = c[2]
+    for i in range(f_eff.shape[0]):
+        f_eff[i] = 0.0
+    f_eff[idx[0]] = (1.0 - x[4]) * fs
+    f_eff[idx[1]] = (1.0 - x[5]) * fb
+    bias[0] = x[6] if n > 6 else 0.0
+    bias[1] = x[7] if n > 6 else 0.0
+
+
+@njit(cache=True)
+def deriv(x, fs, fb, u, c, out):
+    """ṡ for the augmented state (eq. 5): the vehicle's 6-DOF model reduced to heave + pitch
+    (kinematics eq. 13, heave/pitch rows of eq. 3; mares_logs.vehicle._kernels6) with effective
+    forces (1 − γ_i) f_i and additive biases; γ̇ = ḃ = 0 (random walks)."""
+    n = x.shape[0]
+    f_eff = np.empty(c[2][2])
+    bias = np.empty(2)
+    _forces(x, fs, fb, c, f_eff, bias)
+    inp = np.zeros(12)
+    inp[6] = u
     for i in range(n):
         out[i] = 0.0
-    out[0] = -u * st + w * ct
-    out[1] = q
-    out[2] = c[16] * rw + c[17] * rq
-    out[3] = c[18] * rw + c[19] * rq
+    K6.reduced_derivative(x[:4], f_eff, bias, inp, np.zeros(6), c[0], c[1], out)
 
 
 @njit(cache=True)
 def jacobian(x, fs, fb, u, c, A):
-    """A = ∂ṡ/∂s (n×n), analytic (same terms as :func:`deriv`; |·| differentiated as sign)."""
+    """A = ∂ṡ/∂s (n×n): the compiled reduced-model Jacobian for [z, θ, w, q] (|·| differentiated
+    as sign), −M_SS⁻¹ B_S,i f_i for γ_i, M_SS⁻¹ for the biases."""
     n = x.shape[0]
-    th, w, q = x[1], x[2], x[3]
-    st, ct = math.sin(th), math.cos(th)
-    m, zg, xg = c[0], c[1], c[2]
-    aw, aq = abs(w), abs(q)
     for i in range(n):
         for j in range(n):
             A[i, j] = 0.0
-    A[0, 1] = -u * ct - w * st
-    A[0, 2] = ct
-    A[1, 3] = 1.0
-    # partial derivatives of the heave (rw) and pitch (rq) generalized forces
-    dw = np.empty(n)
-    dq = np.empty(n)
-    for j in range(n):
-        dw[j] = 0.0
-        dq[j] = 0.0
-    dw[1] = -c[3] * st
-    dq[1] = -(c[4] * ct - c[5] * st)
-    dw[2] = c[6] + 2.0 * c[7] * aw + c[9] * u
-    dq[2] = -m * zg * q + 2.0 * c[13] * aw + c[14] * u
-    dw[3] = m * u + 2.0 * m * zg * q + 2.0 * c[8] * aq + c[10] * u
-    dq[3] = -m * (zg * w + xg * u) + c[11] + 2.0 * c[12] * aq + c[15] * u
-    dw[4] = -c[20] * fs
-    dq[4] = -c[22] * fs
-    dw[5] = -c[21] * fb
-    dq[5] = -c[23] * fb
-    if n > 6:
-        dw[6] = 1.0
-        dq[7] = 1.0
-    for j in range(n):
-        A[2, j] = c[16] * dw[j] + c[17] * dq[j]
-        A[3, j] = c[18] * dw[j] + c[19] * dq[j]
+    inp = np.zeros(12)
+    inp[6] = u
+    Ar = np.empty((4, 4))
+    K6.reduced_jacobian(x[:4], inp, c[0], c[1], Ar)
+    for i in range(4):
+        for j in range(4):
+            A[i, j] = Ar[i, j]
+    G = c[4]  # M_SS⁻¹ B_S (2 × N_thrusters)
+    Mi = c[1][2]
+    idx = c[2]
+    for i in range(2):
+        A[2 + i, 4] = -G[i, idx[0]] * fs
+        A[2 + i, 5] = -G[i, idx[1]] * fb
+        if n > 6:
+            A[2 + i, 6] = Mi[i, 0]
+            A[2 + i, 7] = Mi[i, 1]
 
 
 @njit(cache=True)
@@ -192,8 +181,8 @@ def meas_row(x, i, c, H):
         H[j] = 0.0
     if i == 0:  # depth sensor at x_s forward of the CB: reading = z − x_s sin θ
         H[0] = 1.0
-        H[1] = -c[24] * math.cos(x[1])
-        return x[0] - c[24] * math.sin(x[1])
+        H[1] = -c[3][0] * math.cos(x[1])
+        return x[0] - c[3][0] * math.sin(x[1])
     if i == 1:
         H[1] = 1.0
         return x[1]

@@ -54,18 +54,15 @@ def lever_arm_m(cfg: EkfConfig, vp: VehicleParams) -> float:
     return float(cfg.depth_lever_arm_m if cfg.depth_lever_arm_m is not None else vp.sensors.depth_x_m)
 
 
-def pack_model(mdl: VerticalModel, x_s: float) -> np.ndarray:
-    """The model constants as one float vector for the kernels (layout ``_kernels.C_LAYOUT``)."""
-    W, B = mdl.W, mdl.B
-    Mi = np.asarray(mdl.M_wq_inv, dtype=float)
-    Pv = np.asarray(mdl.P, dtype=float)[1:, 2:]
-    c = np.array([
-        mdl.m, mdl.z_G, mdl.x_G, W - B, mdl.z_G * W - mdl.z_B * B, mdl.x_G * W - mdl.x_B * B,
-        mdl.Z_w, mdl.Z_ww, mdl.Z_qq, mdl.Z_uw, mdl.Z_uq, mdl.M_q, mdl.M_qq, mdl.M_ww, mdl.M_uw, mdl.M_uq,
-        Mi[0, 0], Mi[0, 1], Mi[1, 0], Mi[1, 1], Pv[0, 0], Pv[0, 1], Pv[1, 0], Pv[1, 1], x_s,
-    ], dtype=float)
-    assert c.size == len(K.C_LAYOUT)
-    return c
+def pack_model(mdl: VerticalModel, x_s: float) -> tuple:
+    """The model as the kernels' tuple ``c``: the 6-DOF model and its heave + pitch reduction
+    packed for :mod:`mares_logs.vehicle._kernels6`, the thruster indices of stern and bow, the
+    depth-sensor lever arm x_s [m] and the constant input matrix M_SS⁻¹ B_S."""
+    from ..vehicle import _kernels6 as K6
+
+    P, R = K6.pack(mdl.six), K6.pack_reduced(mdl.reduced)
+    idx = np.array([mdl.order[2], mdl.order[3], len(mdl.params.thrusters)], dtype=np.int64)
+    return (P, R, idx, np.array([float(x_s)]), np.ascontiguousarray(K6.input_matrix(P, R)))
 
 
 def process_noise(cfg: EkfConfig) -> np.ndarray:
