@@ -22,6 +22,19 @@ def test_vehicle_command_json(capsys):
 
     out = json.loads(capsys.readouterr().out)
     assert out["buoyancy_n"] > out["weight_n"]
+    assert out["unmonitored_thrusters"] == ["port", "stbd"]
+
+
+def test_vehicle_command_heavy_derives_b_from_the_thruster_list(capsys):
+    import json
+
+    assert main(["vehicle", "--vehicle", "bluerov2_heavy", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    B = out["thruster_matrix_B"]
+    assert out["thrusters"] == [f"m{i}" for i in range(1, 9)]
+    # m5 (front starboard vertical, + down): heave +1, roll arm +0.218 m, pitch arm -0.120 m
+    assert [round(B[r][4], 3) for r in (2, 3, 4)] == [1.0, 0.218, -0.12]
+    assert all(f < 0 for n, f in out["trim_thrust_n"].items() if n in ("m5", "m6", "m7", "m8"))  # 1 N heavy
 
 
 def test_input_error_is_one_line_exit_2(tmp_path, capsys):
