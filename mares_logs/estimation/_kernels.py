@@ -43,14 +43,13 @@ def deriv(x, fs, fb, u, c, out):
     (kinematics eq. 13, heave/pitch rows of eq. 3; mares_logs.vehicle._kernels6) with effective
     forces (1 − γ_i) f_i and additive biases; γ̇ = ḃ = 0 (random walks)."""
     n = x.shape[0]
-    f_eff = np.empty(c[2][2])
-    bias = np.empty(2)
+    buf = np.zeros(c[2][2] + 20)
+    f_eff, bias, inp, zero = buf[20:], buf[0:2], buf[2:14], buf[14:20]
     _forces(x, fs, fb, c, f_eff, bias)
-    inp = np.zeros(12)
     inp[6] = u
     for i in range(n):
         out[i] = 0.0
-    K6.reduced_derivative(x[:4], f_eff, bias, inp, np.zeros(6), c[0], c[1], out)
+    K6.reduced_derivative(x[:4], f_eff, bias, inp, zero, c[0], c[1], out)
 
 
 @njit(cache=True)

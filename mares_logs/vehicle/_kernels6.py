@@ -246,19 +246,15 @@ def reduced_derivative(x, f_eff, bias, inp, inp_dot, P, R, out):
     """out[:n] = ẋ of the reduced model, x = [pose ; ν_S] (n = p + k):
     pose rows of J(η)ν and ν̇_S = M_SS⁻¹ (τ_S + bias − M_S,in ν̇_in)."""
     S, pose, Mi, Msi, oth = R[0], R[1], R[2], R[3], R[4]
-    eta = np.empty(6)
-    nu = np.empty(6)
+    buf = np.zeros(36)  # one allocation, sliced (views cost nothing): this runs 4× per EKF step
+    eta, nu, tau, zero, kin, ts = buf[0:6], buf[6:12], buf[12:18], buf[18:24], buf[24:30], buf[30:36]
     _expand(x, inp, R, eta, nu)
-    tau = np.empty(6)
-    zero = np.zeros(6)
     generalized_force(eta, nu, f_eff, zero, 1.0, P, tau)
-    kin = np.empty(6)
     kinematics(eta, nu, kin)
     npz = pose.shape[0]
     k = S.shape[0]
     for i in range(npz):
         out[i] = kin[pose[i]]
-    ts = np.empty(k)
     for i in range(k):
         acc = tau[S[i]] + bias[i]
         for j in range(oth.shape[0]):
@@ -275,9 +271,10 @@ def reduced_derivative(x, f_eff, bias, inp, inp_dot, P, R, out):
 def _dtau_dnu(nu, P, J):
     """J[i, j] = ∂τ_i/∂ν_j for the velocity-dependent terms −C(ν)ν − D(ν)ν. C(ν)ν is a
     quadratic form, so its central difference with a unit step is exact."""
-    cp = np.empty(6)
-    cm = np.empty(6)
-    t = nu.copy()
+    buf = np.empty(18)
+    cp, cm, t = buf[0:6], buf[6:12], buf[12:18]
+    for i in range(6):
+        t[i] = nu[i]
     for j in range(6):
         t[j] = nu[j] + 1.0
         coriolis(t, P, cp)
@@ -359,18 +356,17 @@ def reduced_jacobian(x, inp, P, R, A):
     """A[:n, :n] = ∂ẋ/∂x of :func:`reduced_derivative` (analytic; |·| differentiated as sign).
     ∂ẋ/∂f_eff = M_SS⁻¹ B_S and ∂ẋ/∂bias = M_SS⁻¹ are constant (see :func:`input_matrix`)."""
     S, pose, Mi = R[0], R[1], R[2]
-    eta = np.empty(6)
-    nu = np.empty(6)
+    buf = np.zeros(12)
+    eta, nu = buf[0:6], buf[6:12]
     _expand(x, inp, R, eta, nu)
     npz = pose.shape[0]
     k = S.shape[0]
     n = npz + k
-    Jn = np.zeros((6, 6))
+    mats = np.zeros((4, 6, 6))
+    Jn, K = mats[0], mats[1]
+    G, Kang = mats[2, :, 0:2], mats[3, :, 0:2]
     _dtau_dnu(nu, P, Jn)
-    G = np.empty((6, 2))
     _dtau_dangles(eta, P, G)
-    K = np.empty((6, 6))
-    Kang = np.empty((6, 2))
     _dkin(eta, nu, K, Kang)
     for i in range(n):
         for j in range(n):
