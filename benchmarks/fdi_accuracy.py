@@ -46,7 +46,7 @@ HEALTHY_S = 120.0
 
 
 def make_hover_loss(seed: int, faulty: bool) -> tuple[dict, dict]:
-    """The bias states' price (method.md): hovering at one depth (nearly constant commands),
+    """The bias states' price (docs/method.md): hovering at one depth (nearly constant commands),
     a 40-80 % loss of one thruster. A constant loss on a constant command looks like a bias."""
     rng = np.random.default_rng([seed, int(faulty), 7])
     onset = float(rng.uniform(20.0, 60.0))

@@ -5,7 +5,7 @@ the in-loop EKF + detector identify it, the vehicle switches to bow-only control
 surge reference raised to 0.8 m/s, and holds z_d (0.6 m, 0.7 m) near the surface with waves,
 a buoyancy error and the nose-mounted depth sensor. Printed: detection time, depth RMS error
 and peak-to-peak after convergence (30 s after the switch). Then the integrator-leak study of
-method.md ("k_σ = 1.5 leaves ≈ 20 cm, k_σ = 1 ≈ 2 cm, k_σ = 0.5 over-corrects") on the z_d =
+docs/method.md ("k_σ = 1.5 leaves ≈ 20 cm, k_σ = 1 ≈ 2 cm, k_σ = 0.5 over-corrects") on the z_d =
 0.7 m scenario, plus the saturated sigmoid and no integrator at all.
 
     python benchmarks/paper_scenarios.py            # both scenarios + the leak study (~30 s)

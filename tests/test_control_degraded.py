@@ -198,7 +198,7 @@ def _steady_error(res, last_s=20.0):
 def test_conditional_integrator_removes_the_steady_error_of_an_unmodelled_heave_force():
     """Ablation: +4 N buoyancy the controller does not know (and the trim heave speed it needs).
     Without the integrator (σ ≡ 0, eq. 16) the error stays at s* = μ φ⁻¹(w*/K_z), tens of cm.
-    With it (k_σ = 1) only the tanh residual s* − μ tanh(s*/μ) is left (a few cm, method.md),
+    With it (k_σ = 1) only the tanh residual s* − μ tanh(s*/μ) is left (a few cm, docs/method.md),
     and with the saturated φ of Singh & Khalil the error goes to ~0."""
     m = transit_mission(1.5, 1.5, duration_s=90.0, plant={"buoyancy_delta_n": 4.0})
     e_tanh = _steady_error(run_one_thruster("bow_only", m)[0])

@@ -1,6 +1,6 @@
 """Compiled simulation of the vertical-plane model over many short windows (numba).
 
-The model is the reduced one of the EKF (method.md; paper eq. 3 and 13), without γ, with
+The model is the reduced one of the EKF (docs/method.md; paper eq. 3 and 13), without γ, with
 the thruster lag as two extra states (as the simulator's plant has them):
 
     ż = −u sin θ + w cos θ,   θ̇ = q                                    (eq. 13)

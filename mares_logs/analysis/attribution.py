@@ -3,7 +3,7 @@
 (a) model error: constant corrections θ_c over the whole log (the estimate of
     :func:`~mares_logs.analysis.identify.estimate_corrections`);
 (b) thruster fault: (a) plus a change in one thruster's gain, g_i → g_i (1 − γ_f s(t)) from an
-    onset t_f (the γ of method.md): s a step, or a linear ramp over ``ramps_s`` (a gradual loss;
+    onset t_f (the γ of docs/method.md): s a step, or a linear ramp over ``ramps_s`` (a gradual loss;
     one more parameter in the BIC penalty).
 
 (b) contains (a), so it always fits at least as well; the question is whether the extra
@@ -19,7 +19,7 @@ n_eff = n / κ with κ the mean ratio of robust (HAC) to classical variance: cor
 residuals count as fewer independent samples. ΔBIC > ``strong_evidence`` (10: "very strong",
 Kass & Raftery 1995) means the hypothesis explains the log better than the simpler one.
 
-The EKF's γ are read as further evidence (method.md): a model error biases both γ alike
+The EKF's γ are read as further evidence (docs/method.md): a model error biases both γ alike
 (common mode (γ_s + γ_b)/2, a slow drift), a thruster fault separates them (γ_s − γ_b).
 """
 

@@ -2,7 +2,7 @@
 
 Each correction is a change of the vehicle file, so the fitted model IS the model of the
 corrected file (:func:`corrected_vehicle`); the EKF, the controllers and the simulator read
-the corrected file with no extra code. In the heave/pitch rows of eq. 3 (method.md):
+the corrected file with no extra code. In the heave/pitch rows of eq. 3 (docs/method.md):
 
     r_w = … + k_Zd (Z_w w + Z_ww w|w| + Z_qq q|q|) + k_Zl (Z_uw u w + Z_uq u q)
             + (W − B − ΔB) cos θ + g_s f_s + g_b f_b

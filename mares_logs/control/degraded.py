@@ -1,5 +1,5 @@
 """Degraded mode: depth through pitch with ONE vertical thruster i ∈ {stern, bow} (paper
-section IV.A, method.md "Control"). The thruster is a parameter (its allocation column
+section IV.A, docs/method.md "Control"). The thruster is a parameter (its allocation column
 P_vi), so bow-only and stern-only are two configured instances of one class.
 
 Notation: e_z = z − z_d [m] (z down), s = e_z + σ, μ = b/atanh(ε) [m], u the surge speed.
@@ -25,7 +25,7 @@ When the arcsin argument is clipped (|a| > sin θ_max) θ_d is constant: θ̇_d 
 
 Step 2, backstep to pitch (eq. 23): e_θ = θ − θ_d, q_d = θ̇_d − K_θ e_θ.
 q̇_d = θ̈_d − K_θ (q − θ̇_d), where θ̈_d is a FILTERED DERIVATIVE of θ̇_d (CHOICE, as
-method.md allows): x_f follows θ̇_d through a first-order low-pass of time constant τ_d,
+docs/method.md allows): x_f follows θ̇_d through a first-order low-pass of time constant τ_d,
 θ̈_d ≈ (θ̇_d − x_f)/τ_d (the "dirty derivative" s/(τ_d s + 1)), updated once per step.
 
 Step 3, backstep to pitch rate (eq. 26): e_q = q − q_d and

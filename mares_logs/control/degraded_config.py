@@ -1,6 +1,6 @@
 """Configuration of the one-thruster controllers (``mares_logs/data/controller_degraded.toml``)
 and the bounds the paper states, checked when the configuration loads (paper section IV.A,
-method.md "Control").
+docs/method.md "Control").
 
 Bounds (μ = b/atanh(ε), u = the mode's required surge speed, |ż_d| ≤ ż_max):
 
@@ -10,12 +10,12 @@ Bounds (μ = b/atanh(ε), u = the mode's required surge speed, |ż_d| ≤ ż_max
 * practical stability (eq. 19): K_z > w_max/ε, so that V̇₁ < 0 outside the boundary layer
   |e_z| > b (there K_z |tanh| > K_z ε > w_max).
 * conditional integrator: |σ| ≤ μ/k_σ must exceed μ·atanh(w_max/K_z) (paper, after eq. 20),
-  i.e. w_max < tanh(1/k_σ)·K_z (method.md's form).
+  i.e. w_max < tanh(1/k_σ)·K_z (docs/method.md's form).
 
 The sigmoid φ of eq. 17 is tanh (the paper's choice, ς = 2) or, as an option, the saturated
 linear function of Singh & Khalil's original conditional integrator, sat(x) = clip(x, −1, 1).
 With tanh and k_σ = 1 the equilibrium keeps a residual e_z* = s* − μ tanh(s*/μ) (a few cm,
-method.md); with sat it is exactly 0 inside the layer. The bounds above are written with φ
+docs/method.md); with sat it is exactly 0 inside the layer. The bounds above are written with φ
 in place of tanh (for sat: K_z > w_max/φ(b/μ), w_max < φ(1/k_σ)·K_z).
 * eq. 26 divides by S_q M⁻¹ P_vi: its magnitude must exceed ``effectiveness_min``
   (needs the vehicle; :func:`check_effectiveness`).

@@ -1,4 +1,4 @@
-"""Normal mode: two-thruster backstepping controller for depth z and pitch θ (method.md,
+"""Normal mode: two-thruster backstepping controller for depth z and pitch θ (docs/method.md,
 "Normal mode"; paper section IV, ref. [16]), plus a surge-speed loop for the horizontal
 thrusters.
 

@@ -1,4 +1,4 @@
-"""Automatic reconfiguration inside the closed loop (paper sections III + IV; method.md).
+"""Automatic reconfiguration inside the closed loop (paper sections III + IV; docs/method.md).
 
 :class:`Reconfigurer` is a :class:`~mares_logs.sim.closed_loop.Supervisor`: every control
 step it runs the augmented EKF causally (predict over the last step with the command that

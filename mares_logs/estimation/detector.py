@@ -1,6 +1,6 @@
 """Fault decision and identification from an EKF :class:`~mares_logs.estimation.trace.Trace`.
 
-Decision (method.md, paper section III and V.A), on δ of eq. 12 (:mod:`.measures`):
+Decision (docs/method.md, paper section III and V.A), on δ of eq. 12 (:mod:`.measures`):
 
 * ``threshold`` mode: a fault is declared when δ > δ_thr;
 * ``integrated`` mode (the paper's suggestion): I(t_k) = e^{−Δt/τ_f} I(t_{k−1}) +
@@ -9,7 +9,7 @@ Decision (method.md, paper section III and V.A), on δ of eq. 12 (:mod:`.measure
   (``integral_threshold_s``, in seconds·δ). A short δ spike above δ_thr no longer triggers.
 
 No decision is taken before ``warmup_s`` or inside an undecidable stretch: a thruster idle
-(|f_cmd| < ``idle_force_n``: its γ is unobservable, method.md), measurements missing for
+(|f_cmd| < ``idle_force_n``: its γ is unobservable, docs/method.md), measurements missing for
 more than ``gap_s``, or the vehicle outside the model's validity: both thrusters
 commanded at their force limit (``saturation = "both"``: the loop has no pitch authority
 left; ``"any"`` or ``"off"`` selectable),

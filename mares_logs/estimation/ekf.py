@@ -1,6 +1,6 @@
-"""Augmented-state EKF with loss-of-effectiveness factors (method.md; paper section III).
+"""Augmented-state EKF with loss-of-effectiveness factors (docs/method.md; paper section III).
 
-State (eq. 5, plus the optional bias states of method.md's "known weakness" remedy):
+State (eq. 5, plus the optional bias states of docs/method.md §2.5, the remedy for model errors):
 
     s = [z, θ, w, q, γ_s, γ_b (, b_Z, b_M)]
         z [m, + down], θ [rad, + nose up], w [m/s, + down], q [rad/s],

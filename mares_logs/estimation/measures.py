@@ -1,7 +1,7 @@
 """Fault measure δ (paper eq. 12) and filter-consistency statistics (NIS).
 
 δ = |γ_s − γ_b| / f_λ(λ_1 + λ_2), λ_i the eigenvalues of the 2×2 γ block P_γ of the
-covariance (their sum is its trace). CHOICE (method.md): f_λ(x) = √x, so δ reads roughly
+covariance (their sum is its trace). CHOICE (docs/method.md): f_λ(x) = √x, so δ reads roughly
 as "standard deviations apart". The difference cancels model errors that bias both γ
 alike; dividing by the uncertainty avoids deciding during transients and while a thruster
 is idle (its γ variance grows, δ falls).
@@ -20,7 +20,7 @@ from scipy import stats
 
 
 def f_lambda(x):
-    """f_λ(x) = √x (method.md CHOICE): any increasing function is allowed by eq. 12."""
+    """f_λ(x) = √x (docs/method.md CHOICE): any increasing function is allowed by eq. 12."""
     return np.sqrt(x)
 
 

@@ -5,7 +5,7 @@ machine-readable schema in ``schemas/frame.schema.json`` (:mod:`.schema`), the R
 column table, and the Parquet metadata. ``tests/test_frame_schema.py`` fails when the
 committed schema drifts from this declaration.
 
-Conventions (method.md): Earth frame NED, so depth z is positive DOWN; body frame x
+Conventions (docs/method.md): Earth frame NED, so depth z is positive DOWN; body frame x
 forward, z down; pitch θ positive NOSE UP; vertical thruster forces positive along
 +z_body (pushing the vehicle down); horizontal thruster forces positive forward.
 

@@ -1,6 +1,6 @@
 """Unit transforms applied at ingest (pure functions on numpy arrays).
 
-Frame conventions (method.md, :mod:`mares_logs.frame.columns`): Earth frame NED (z down),
+Frame conventions (docs/method.md, :mod:`mares_logs.frame.columns`): Earth frame NED (z down),
 body frame FRD (x forward, y starboard, z down), Euler angles ZYX (yaw ψ, pitch θ,
 roll φ): θ > 0 nose up, φ > 0 starboard down, ψ > 0 clockwise seen from above from North.
 

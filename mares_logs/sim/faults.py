@@ -1,6 +1,6 @@
 """Vertical-thruster faults injected in the plant.
 
-Convention (method.md): γ is the fractional loss of effectiveness, effective force
+Convention (docs/method.md): γ is the fractional loss of effectiveness, effective force
 f_eff = (1 − γ) · f, f the force the (healthy) thruster would produce. Every kind is an
 affine map of that force, f_eff = a(t) · f + b(t), held over each control step:
 

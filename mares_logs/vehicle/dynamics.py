@@ -1,4 +1,4 @@
-"""Reduced-order vertical-plane model of the vehicle (method.md; paper eq. 3, 13).
+"""Reduced-order vertical-plane model of the vehicle (docs/method.md; paper eq. 3, 13).
 
     ν = [u, w, q]          body velocities: surge [m/s], heave [m/s, + down], pitch rate [rad/s]
     η = [z, θ]             depth [m, + down], pitch [rad, + nose up]
@@ -15,7 +15,7 @@ M, C, D, g in Fossen's form (Handbook of Marine Craft Hydrodynamics, 2011, ch. 6
 
     C(ν)ν = rigid-body Coriolis only, [m(wq − x_G q²), −m(uq + z_G q²), m(z_G w + x_G u) q];
             the added-mass part C_A is left out because the damping uses combined
-            (lift + Munk) coefficients Z_uw, Z_uq, M_uw, M_uq (method.md).
+            (lift + Munk) coefficients Z_uw, Z_uq, M_uw, M_uq (docs/method.md).
 
     −D(ν)ν = [X_uu u|u|,
               Z_w w + Z_ww w|w| + Z_qq q|q| + Z_uw u w + Z_uq u q,
@@ -23,7 +23,7 @@ M, C, D, g in Fossen's form (Handbook of Marine Craft Hydrodynamics, 2011, ch. 6
 
     g(θ) = [(W − B) sin θ, −(W − B) cos θ, (z_G W − z_B B) sin θ + (x_G W − x_B B) cos θ]
 
-Allocation P (CHOICE, physical; method.md): a vertical thruster at x_i gives heave force
+Allocation P (CHOICE, physical; docs/method.md): a vertical thruster at x_i gives heave force
 f_i and pitch moment −x_i f_i; horizontal thrusters give surge force only (z_h ≈ 0):
 
     P = [[1, 1,  0,        0     ],

@@ -447,7 +447,7 @@ class VehicleParams:
 SHIPPED = {"mares": "vehicle_mares.toml", "bluerov2": "vehicle_bluerov2.toml",
            "bluerov2_heavy": "vehicle_bluerov2_heavy.toml"}
 DEFAULT_VEHICLE_FILE = SHIPPED["mares"]
-#: ArduSub FRAME_CONFIG → shipped vehicle name (bluerov2.md §1.1)
+#: ArduSub FRAME_CONFIG → shipped vehicle name (docs/bluerov2.md §1.1)
 ARDUSUB_FRAMES = {1: "bluerov2", 2: "bluerov2_heavy"}
 
 
