@@ -17,7 +17,7 @@ def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "fdi", help="detect and identify a vertical-thruster fault in a log",
         description="Replay the log through the EKF with loss-of-effectiveness factors γ_s, γ_b "
-                    "(method.md, paper section III), compute the fault measure δ (eq. 12) and decide: "
+                    "(docs/method.md, paper section III), compute the fault measure δ (eq. 12) and decide: "
                     "which thruster failed, when, how sure. Stretches where a thruster was idle or "
                     "signals were missing are reported as undecidable. Prints a summary (verdict first, "
                     "then filter consistency and the configuration hash); --trace writes every filter "
