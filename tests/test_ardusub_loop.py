@@ -47,3 +47,12 @@ def test_misset_direction_makes_the_motor_push_the_wrong_way():
     assert big.sum() > 50 and np.all(np.sign(f[big]) == -raw_sign[big])
     assert res.direction_true[5] == -res.motors.direction[5]
     assert any(f["kind"] == "misset_direction" and f["thruster"] == "m6" for f in res.ground_truth["faults"])
+
+
+def test_crash_check_disarms_a_heavy_flipped_by_a_reversed_vertical():
+    res = run("heavy_reversed_m7", duration_s=70.0)
+    assert [e[1:] for e in res.errors] == [(12, 1)]
+    t_err = (res.errors[0][0] - res.ev[0][0]) / 1e9
+    after = res.truth["t_s"] > t_err + 0.05
+    assert 45.0 < t_err < 60.0 and np.all(res.truth["pwm"][after] == 1500)  # disarmed: neutral PWM
+    assert not res.samples["heartbeat"]["armed"][-1]

@@ -34,7 +34,7 @@ from ...errors import ConfigError
 from ..disturbances import WaveLoads, plant_vehicle
 from ..faults import FaultProfile, Healthy
 from . import battery as bat
-from .controller import ALT_HOLD, SURFACE, ArduSubController, Measurement, PilotReference, load_gains
+from .controller import ALT_HOLD, MANUAL, SURFACE, ArduSubController, Measurement, PilotReference, load_gains
 from .mission import REAL_BLUEROV2_DIRECTIONS, REAL_HEAVY_DIRECTIONS, RovMission, reference_grid
 from .mixer import FrameSpec, MotorParams, load_frame, mix, out_to_pwm
 from .plant import RovPlant
@@ -46,7 +46,8 @@ MODE_REASON_RC, MODE_REASON_BATTERY, MODE_REASON_SURFACE_COMPLETE = 1, 4, 27
 #: depth held after the battery failsafe has surfaced the vehicle (INFERRED behaviour: SURFACE →
 #: ALT_HOLD with reason SURFACE_COMPLETE, bluerov2.md §5 lists the reason)
 SURFACE_HOLD_DEPTH_M = 0.05
-ERR_FAILSAFE_BATT = 6
+ERR_FAILSAFE_BATT, ERR_CRASH_CHECK = 6, 12
+CRASH_ANGLE_RAD, CRASH_TIME_S = math.radians(30.0), 2.0  # ArduSub crash check (bluerov2.md §5)
 EV_ARMED, EV_DISARMED, EV_SURFACED, EV_NOT_SURFACED = 10, 11, 163, 164
 DEFAULT_DIRECTIONS = {6: REAL_BLUEROV2_DIRECTIONS, 8: REAL_HEAVY_DIRECTIONS}
 
@@ -111,7 +112,8 @@ def param_dump(frame: FrameSpec, motors: MotorParams, m: RovMission, ground_pa: 
     p.update({"BARO_SPEC_GRAV": a.spec_grav, "BARO1_GND_PRESS": a.air_baro_ground_pressure_pa,
               "BARO2_GND_PRESS": float(ground_pa), "BARO_PRIMARY": 1.0,
               "BATT_LOW_VOLT": a.batt_low_volt, "BATT_LOW_TIMER": a.batt_low_timer_s,
-              "BATT_FS_LOW_ACT": 2.0 if a.batt_low_volt > 0 else 0.0, "SURFACE_DEPTH": -100 * SURFACE_DEPTH_M,
+              "BATT_FS_LOW_ACT": 2.0 if a.batt_low_volt > 0 else 0.0,
+              "FS_CRASH_CHECK": float(a.fs_crash_check), "SURFACE_DEPTH": -100 * SURFACE_DEPTH_M,
               "SERVO_RATE": 50.0})
     return p
 
@@ -221,6 +223,9 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
     held = dict(depth=math.nan, roll=0.0, pitch=0.0, yaw=0.0, p=0.0, q=0.0, r=0.0)
     low_since: float | None = None
     failsafe = surface_done = False
+    armed = True
+    crash_since: float | None = None
+    armed_log = np.ones(n + 1, dtype=bool)
     surfaced: bool | None = None
     mode_now: int | None = None
     report_every = max(1, n // 100)
@@ -289,7 +294,25 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
                               float(ref["throttle"][k]),
                               float(ref["forward"][k]), float(ref["lateral"][k]), float(ref["yaw"][k]))
         st = ctrl.step(t, meas, pref)
-        out = mix(frame, np.asarray(st.demand), motors)
+        # crash check: roll/pitch error > 30° for 2 s outside MANUAL → ERR 12/1 (and disarm if 2)
+        if armed and a.fs_crash_check and mode != MANUAL and (
+                abs(held["roll"] - st.des_roll_rad) > CRASH_ANGLE_RAD
+                or abs(held["pitch"] - st.des_pitch_rad) > CRASH_ANGLE_RAD):
+            crash_since = t if crash_since is None else crash_since
+            if t - crash_since >= CRASH_TIME_S:
+                errs.append((t_rel_ns, ERR_CRASH_CHECK, 1))
+                if a.fs_crash_check == 2:
+                    armed = False
+                    msgs.append((t_rel_ns, 2, "Crash: Disarming"))
+                    evs.append((t_rel_ns, EV_DISARMED))
+                else:
+                    msgs.append((t_rel_ns, 4, "Crash: Going down"))
+                    crash_since = math.inf  # warn once
+        elif crash_since is not None and math.isfinite(crash_since):
+            crash_since = None
+        # disarmed: every motor at 1500 µs (AP_Motors6DOF, bluerov2.md §2.2)
+        out = mix(frame, np.asarray(st.demand), motors) if armed else np.zeros(N)
+        armed_log[k] = armed
         pwm = out_to_pwm(out, motors)
         f_curve = np.empty(N)
         for curve, idx in curve_groups:
@@ -319,7 +342,8 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
             volt = bat.terminal_voltage_v(mission.battery, soc, current)
         if progress is not None and (k % report_every == 0 or k == n):
             progress(k, n)
-    evs.append((n * dt_ns, EV_DISARMED))
+    if armed:
+        evs.append((n * dt_ns, EV_DISARMED))
 
     def tns(idx):
         return start_ns + np.asarray(idx, dtype=np.int64) * dt_ns
@@ -340,7 +364,7 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
                    "climb_est_m_s": ctun_all[status_idx, 3], "throttle": ctun_all[status_idx, 4],
                    "des_roll_rad": ctun_all[status_idx, 5], "des_pitch_rad": ctun_all[status_idx, 6],
                    "des_yaw_rad": ctun_all[status_idx, 7]},
-        "heartbeat": {"t_ns": tns(hb_idx), "mode": truth["mode"][hb_idx]},
+        "heartbeat": {"t_ns": tns(hb_idx), "mode": truth["mode"][hb_idx], "armed": armed_log[hb_idx]},
     }
     gt = ground_truth(mission, vp, names, motors, dir_true, waves)
     to_abs = [(start_ns + t, *rest) for t, *rest in modes]

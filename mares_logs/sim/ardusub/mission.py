@@ -106,6 +106,10 @@ class ArduSubSetup:
     water_temperature_c: float = 15.0
     batt_low_volt: float = 0.0  # BATT_LOW_VOLT; 0 disables the battery failsafe (ArduSub default)
     batt_low_timer_s: float = 10.0  # BATT_LOW_TIMER (real Heavy log: 10)
+    # FS_CRASH_CHECK: 0 off (the frame files' value), 1 warn, 2 disarm, when the roll/pitch error
+    # exceeds 30° for 2 s outside MANUAL (bluerov2.md §5; the 1/2 meanings are INFERRED from
+    # ArduSub's parameter list)
+    fs_crash_check: int = 0
     firmware: str = "ArduSub V4.1.1 (mares-logs sim)"
 
 
@@ -145,6 +149,8 @@ class RovMission:
     source: str = field(default="", compare=False)
 
     def __post_init__(self):
+        if self.ardusub.fs_crash_check not in (0, 1, 2):
+            raise ValueError("ardusub.fs_crash_check must be 0 (off), 1 (warn) or 2 (disarm)")
         if not self.duration_s > 0:
             raise ValueError("duration_s must be > 0")
         if not 0 < self.control_dt_s <= 0.1:

@@ -71,8 +71,8 @@ def write_ardusub_tlog(result: RovResult, path: str | Path) -> Path:
         rows.append((int(t), 1, len(names) + i, lambda name=name, value=value: mav.param_value_encode(
             name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32, len(names), 65535)))
     hb = smp["heartbeat"]
-    for i, (t, mode) in enumerate(zip(hb["t_ns"], hb["mode"])):
-        rows.append((int(t), 0, i, heartbeat(int(mode), ARMED)))
+    for i, (t, mode, armed) in enumerate(zip(hb["t_ns"], hb["mode"], hb["armed"])):
+        rows.append((int(t), 0, i, heartbeat(int(mode), ARMED if armed else DISARMED)))
     for i, (t, mode, _reason) in enumerate(result.modes[1:]):
         rows.append((int(t), 0, 10**6 + i, heartbeat(int(mode), ARMED)))
     t_end = int(hb["t_ns"][-1]) if hb["t_ns"].size else t0
