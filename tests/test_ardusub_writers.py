@@ -48,7 +48,7 @@ def test_tlog_per_motor_pwm_equals_the_simulated_commands(written):
     res, paths = written
     msgs = read_all(paths["tlog"])
     sv = msgs["SERVO_OUTPUT_RAW"]
-    pwm = np.array([[getattr(m, f"servo{n}_raw") for n in range(1, res.frame.n_motors + 1)] for m in sv])
+    pwm = np.array([[getattr(m, f"servo{n}_raw") for n in range(1, res.frame_spec.n_motors + 1)] for m in sv])
     np.testing.assert_array_equal(pwm, res.samples["servo"]["pwm_us"])
     every = round(1 / (res.mission.sensors.servo_rate_hz * res.mission.control_dt_s))
     np.testing.assert_array_equal(pwm, res.truth["pwm"][::every])
@@ -58,8 +58,8 @@ def test_tlog_carries_frame_params_heartbeat_and_banner(written):
     res, paths = written
     msgs = read_all(paths["tlog"])
     params = {m.param_id: m.param_value for m in msgs["PARAM_VALUE"]}
-    n = res.frame.n_motors
-    assert params["FRAME_CONFIG"] == res.frame.config
+    n = res.frame_spec.n_motors
+    assert params["FRAME_CONFIG"] == res.frame_spec.config
     dirs = [params[f"MOT_{i}_DIRECTION"] for i in range(1, n + 1)]
     assert dirs == list(res.motors.direction) and set(dirs) == {-1.0, 1.0}
     assert [params[f"SERVO{i}_FUNCTION"] for i in range(1, n + 1)] == [32.0 + i for i in range(1, n + 1)]
@@ -68,7 +68,7 @@ def test_tlog_carries_frame_params_heartbeat_and_banner(written):
     assert {m.type for m in hb} == {12} and hb[0].custom_mode == 2 and hb[0].base_mode & 128
     assert not hb[-1].base_mode & 128  # disarmed at the end
     texts = [m.text for m in msgs["STATUSTEXT"]]
-    assert res.frame.banner in texts
+    assert res.frame_spec.banner in texts
     volts = np.array([m.voltage_battery for m in msgs["SYS_STATUS"]]) / 1000
     np.testing.assert_allclose(volts, res.samples["status"]["volt_v"], atol=1e-3)
 
@@ -76,16 +76,16 @@ def test_tlog_carries_frame_params_heartbeat_and_banner(written):
 def test_dataflash_rcou_bat_baro_and_parm(written):
     res, paths = written
     msgs = read_all(paths["bin"])
-    n = res.frame.n_motors
+    n = res.frame_spec.n_motors
     pwm = np.array([[getattr(m, f"C{i}") for i in range(1, n + 1)] for m in msgs["RCOU"]])
     np.testing.assert_array_equal(pwm, res.samples["servo"]["pwm_us"])
     parm = {m.Name: m.Value for m in msgs["PARM"]}
-    assert parm["FRAME_CONFIG"] == res.frame.config
+    assert parm["FRAME_CONFIG"] == res.frame_spec.config
     assert [parm[f"MOT_{i}_DIRECTION"] for i in range(1, n + 1)] == list(res.motors.direction)
     baro1 = [m for m in msgs["BARO"] if m.I == 1]
     np.testing.assert_allclose([-m.Alt for m in baro1], res.samples["depth"]["depth_m"], atol=1e-5)
     np.testing.assert_allclose([m.Volt for m in msgs["BAT"]], res.samples["status"]["volt_v"], atol=1e-4)
-    assert [m.Message for m in msgs["MSG"]][:2] == [res.mission.ardusub.firmware, res.frame.banner]
+    assert [m.Message for m in msgs["MSG"]][:2] == [res.mission.ardusub.firmware, res.frame_spec.banner]
     assert msgs["MODE"][0].Mode == 2 and [m.Id for m in msgs["EV"]][0] == 10
     assert len(msgs["CTUN"]) == len(msgs["BAT"])
 
@@ -102,7 +102,7 @@ def test_truth_mcap_holds_faults_directions_and_forces(written):
     gt = json.loads(md["mares.truth"]["json"])
     assert gt["mot_direction_logged"] == list(res.motors.direction)
     assert gt["mot_direction_true"] == list(res.direction_true)
-    assert len(forces) == res.samples["servo"]["t_ns"].size and len(forces[0]) == res.frame.n_motors
+    assert len(forces) == res.samples["servo"]["t_ns"].size and len(forces[0]) == res.frame_spec.n_motors
 
 
 def _ingest_or_skip(path, vehicle):
@@ -130,7 +130,7 @@ def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written, fm
     merged. Checked on a local trial merge of ardusub-ingest (be5336a): max difference 1 mN."""
     res, paths = written
     frame = _ingest_or_skip(paths[fmt], res.vehicle)
-    for i in range(res.frame.n_motors):
+    for i in range(res.frame_spec.n_motors):
         f_log, f_sim = _ingested_minus_truth(frame, res, i)
         # same T200 curve; the ingest uses the logged (10 Hz) battery voltage, the simulator the step's
         np.testing.assert_allclose(f_log, f_sim, atol=0.05, err_msg=res.motor_names[i])
@@ -175,3 +175,18 @@ def test_committed_rov_samples_open_with_pymavlink_and_carry_their_truth(repo):
             md = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
         gt = json.loads(md["mares.truth"]["json"])
         assert [(f["thruster"], f["kind"], f["onset_s"]) for f in gt["faults"]] == expected[name]
+
+
+def test_sample_cli_writes_rov_logs_and_a_user_mission_file_is_recognised(tmp_path, capsys):
+    from mares_analyze.main import main
+
+    src = builtin_rov_missions()["rov2_submerged_start"].read_text().replace("duration_s = 90.0", "duration_s = 15.0")
+    mission = tmp_path / "mine.toml"
+    mission.write_text(src)
+    assert main(["sample", str(mission), "-o", str(tmp_path / "out"), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["mission"] == "rov2_submerged_start" and s["vehicle"].startswith("BlueROV2")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "rov2_submerged_start.bin", "rov2_submerged_start.tlog", "rov2_submerged_start.truth.mcap"]
+    assert main(["sample", "heavy_healthy", "-o", str(tmp_path / "x"), "--formats", "mcap"]) == 2
+    assert "unknown format" in capsys.readouterr().err

@@ -56,7 +56,7 @@ DEFAULT_DIRECTIONS = {6: REAL_BLUEROV2_DIRECTIONS, 8: REAL_HEAVY_DIRECTIONS}
 class RovResult:
     mission: RovMission
     vehicle: Any  # nominal VehicleParams
-    frame: FrameSpec
+    frame_spec: FrameSpec  # the ArduSub FRAME_CONFIG (motor table), not the standard frame
     motor_names: tuple[str, ...]  # thruster names in motor order (m1, m2, ...)
     motors: MotorParams  # as logged
     direction_true: tuple[int, ...]
@@ -368,7 +368,7 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
     }
     gt = ground_truth(mission, vp, names, motors, dir_true, waves)
     to_abs = [(start_ns + t, *rest) for t, *rest in modes]
-    return RovResult(mission=mission, vehicle=vp, frame=frame, motor_names=names, motors=motors,
+    return RovResult(mission=mission, vehicle=vp, frame_spec=frame, motor_names=names, motors=motors,
                      direction_true=tuple(int(d) for d in dir_true), params=params, samples=samples,
                      truth=truth, ground_truth=gt, modes=to_abs,
                      messages=[(start_ns + t, sev, txt) for t, sev, txt in msgs],

@@ -223,7 +223,22 @@ def builtin_rov_missions() -> dict[str, Path]:
 
 
 def is_rov_mission_file(path: str | Path) -> bool:
-    """A mission file is an ROV mission when it has an ``[ardusub]`` table or names a shipped
-    ArduSub vehicle (what the sample command uses to pick the simulator)."""
+    """A mission file is an ROV mission when it has an ``[ardusub]`` table or its vehicle file
+    describes an ArduSub frame (``ardusub_frame_config``): what the sample command uses to pick
+    the simulator."""
+    from ...vehicle.params import load_vehicle
+
     data = config.read_toml(path)
-    return "ardusub" in data or str(data.get("vehicle", "")).startswith("bluerov2")
+    if "ardusub" in data:
+        return True
+    vehicle = str(data.get("vehicle", ""))
+    if not vehicle:
+        return False
+    p = Path(vehicle)
+    if p.suffix == ".toml" and not p.is_absolute():
+        p = Path(path).parent / p
+    try:
+        vp = load_vehicle(p if p.suffix == ".toml" else vehicle)
+    except (ConfigError, OSError, ValueError):
+        return False  # the MARES loader reports the problem with its own message
+    return getattr(vp, "ardusub_frame_config", None) is not None

@@ -56,9 +56,13 @@ def summarize_rov(res: RovResult) -> dict[str, Any]:
 def generate_rov_sample(mission: RovMission, out_dir: str | Path, formats=None, seed: int | None = None,
                         copy_mission: bool = False, progress: Callable[[int, int], None] | None = None,
                         vehicle=None):
+    from ...errors import ConfigError
     from ..samples import SampleOutput
     from ..writers.ardusub_logs import ROV_FORMATS, write_rov_logs
 
+    bad = [f for f in (formats or ()) if f not in ROV_FORMATS]
+    if bad:  # before the simulation, not after it
+        raise ConfigError(f"unknown format(s) {bad} for an ArduSub vehicle; known: {list(ROV_FORMATS)}")
     if seed is not None:
         mission = mission.with_seed(seed)
     res = simulate_rov(mission, vehicle=vehicle, progress=progress)
