@@ -56,3 +56,19 @@ def test_crash_check_disarms_a_heavy_flipped_by_a_reversed_vertical():
     after = res.truth["t_s"] > t_err + 0.05
     assert 45.0 < t_err < 60.0 and np.all(res.truth["pwm"][after] == 1500)  # disarmed: neutral PWM
     assert not res.samples["heartbeat"]["armed"][-1]
+
+
+def test_model_errors_and_waves_reach_the_plant_but_not_the_controller():
+    from mares_logs.sim.mission import PlantErrors, Waves
+
+    base = run("heavy_healthy", duration_s=40.0)
+    heavier = run("heavy_healthy", duration_s=40.0, plant=PlantErrors(buoyancy_delta_n=-6.0))
+    k = base.truth["t_s"] > 30.0
+    # 6 N heavier: the depth loop's integrator ends up pushing ~6 N more upward on the verticals
+    up = -(heavier.truth["f_act"][k][:, 4:].sum(axis=1) - base.truth["f_act"][k][:, 4:].sum(axis=1)).mean()
+    assert 4.0 < up < 8.0
+    assert heavier.ground_truth["model_errors"]["buoyancy_delta_n"] == -6.0
+    wavy = run("heavy_healthy", duration_s=40.0,
+               waves=Waves(period_s=(6.0,), heave_amplitude_n=(8.0,), pitch_amplitude_nm=(0.5,)))
+    assert np.abs(wavy.truth["wave_force_n"]).max() > 2.0
+    assert not np.array_equal(wavy.truth["pwm"], base.truth["pwm"])
