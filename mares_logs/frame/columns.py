@@ -9,13 +9,22 @@ Conventions (method.md): Earth frame NED, so depth z is positive DOWN; body fram
 forward, z down; pitch θ positive NOSE UP; vertical thruster forces positive along
 +z_body (pushing the vehicle down); horizontal thruster forces positive forward.
 
+Per-thruster columns are a *family*, declared once in :data:`FAMILIES`:
+``thrust_<name>_n`` and ``thrust_<name>_raw`` for any thruster name ``[a-z][a-z0-9_]*``
+of the vehicle file (MARES: stern, bow, port, stbd, declared in :data:`COLUMNS` as well,
+with their own meaning and symbol; BlueROV2: m1..m6, Heavy: m1..m8). A family member's
+force is positive along that thruster's ``direction`` in the vehicle file.
+:data:`COLUMN_BY_NAME` resolves family members too, so validation and mapping accept them.
+
 Multi-rate data stays multi-rate: a signal has values at its own sample times and NaN
 elsewhere. The frame never forward-fills.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, replace
 
 #: Allowed values of the ``mode`` column.
 MODES = ("normal", "stern_only", "bow_only", "other")
@@ -107,13 +116,101 @@ COLUMNS: tuple[Column, ...] = (
            allowed=MODES, group="guidance"),
 )
 
-COLUMN_BY_NAME: dict[str, Column] = {c.name: c for c in COLUMNS}
+
+
+@dataclass(frozen=True)
+class ColumnFamily:
+    """A column per member (e.g. per thruster): ``prefix + <member> + suffix``.
+
+    ``template`` is the Column every member gets (its ``name`` is the pattern, its
+    ``meaning`` may use ``{member}``); ``member_pattern`` is the regular expression a
+    member name must match.
+    """
+
+    prefix: str
+    suffix: str
+    member_pattern: str
+    template: Column
+
+    @property
+    def pattern(self) -> str:
+        return f"^{re.escape(self.prefix)}({self.member_pattern}){re.escape(self.suffix)}$"
+
+    def member(self, name: str) -> str | None:
+        m = re.match(self.pattern, name)
+        return m.group(1) if m else None
+
+    def column(self, member: str) -> Column:
+        return replace(self.template, name=f"{self.prefix}{member}{self.suffix}",
+                       meaning=self.template.meaning.format(member=member))
+
+
+#: thruster names as in the vehicle file's [[thruster]] name
+THRUSTER_NAME = "[a-z][a-z0-9_]*"
+
+FAMILIES: tuple[ColumnFamily, ...] = (
+    ColumnFamily("thrust_", "_n", THRUSTER_NAME, Column(
+        "thrust_<thruster>_n", "float64", "N", "+ along the thruster's direction (vehicle file)",
+        "Commanded force of thruster '{member}' (vehicle file [[thruster]] name)",
+        symbol="f_i", bounds=(-_F_LIM, _F_LIM), group="actuation")),
+    ColumnFamily("thrust_", "_raw", THRUSTER_NAME, Column(
+        "thrust_<thruster>_raw", "float64", "log native (e.g. µs PWM)", "",
+        "Raw output of thruster '{member}' as logged (PWM or other), before conversion",
+        group="actuation")),
+)
+
+
+def family_of(name: str) -> tuple[ColumnFamily, str] | None:
+    """The family ``name`` belongs to and its member name, or None."""
+    for fam in FAMILIES:
+        member = fam.member(name)
+        if member is not None:
+            return fam, member
+    return None
+
+
+def thruster_columns(names) -> list[str]:
+    """Force column names of the given thrusters, in order (``thrust_<name>_n``)."""
+    return [f"thrust_{n}_n" for n in names]
+
+
+class _Columns(Mapping):
+    """Declared columns by name; family members (``thrust_m3_n``...) resolve on lookup.
+
+    Iterating gives the declared columns only (a family has no fixed member list).
+    """
+
+    def __init__(self, cols: tuple[Column, ...]):
+        self._cols = {c.name: c for c in cols}
+
+    def __getitem__(self, name: str) -> Column:
+        col = self._cols.get(name)
+        if col is not None:
+            return col
+        fam = family_of(name) if isinstance(name, str) else None
+        if fam is None:
+            raise KeyError(name)
+        return fam[0].column(fam[1])
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._cols)
+
+    def __len__(self) -> int:
+        return len(self._cols)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._cols or (isinstance(name, str) and family_of(name) is not None)
+
+
+COLUMN_BY_NAME: Mapping[str, Column] = _Columns(COLUMNS)
 REQUIRED: tuple[str, ...] = tuple(c.name for c in COLUMNS if c.required)
 FLOAT_COLUMNS: tuple[str, ...] = tuple(c.name for c in COLUMNS if c.dtype == "float64")
 STRING_COLUMNS: tuple[str, ...] = tuple(c.name for c in COLUMNS if c.dtype == "string")
 
 #: Kinds of entries in the frame's event table.
-EVENT_KINDS = ("mode_change", "message", "fault", "other")
+#: "failsafe": the vehicle's own failsafe fired or cleared (ArduSub ERR FAILSAFE_*, or a
+#: mode change for a failsafe reason), shown apart from operator messages.
+EVENT_KINDS = ("mode_change", "message", "fault", "failsafe", "other")
 
 #: Event table columns: (name, dtype, meaning).
 EVENT_COLUMNS = (

@@ -14,36 +14,48 @@ import argparse
 import json
 from pathlib import Path
 
-from .columns import COLUMNS, EVENT_COLUMNS
+from .columns import COLUMNS, EVENT_COLUMNS, FAMILIES
 
 SCHEMA_PATH = Path(__file__).resolve().parents[2] / "schemas" / "frame.schema.json"
 
 
+def _field(c) -> dict:
+    f: dict = {
+        "name": c.name,
+        "type": "number" if c.dtype == "float64" else "string",
+        "description": c.meaning,
+        "unit": c.unit,
+        "signConvention": c.sign,
+        "symbol": c.symbol,
+        "group": c.group,
+        "constraints": {"required": c.required},
+    }
+    if c.bounds is not None:
+        f["constraints"]["minimum"], f["constraints"]["maximum"] = c.bounds
+    if c.allowed is not None:
+        f["constraints"]["enum"] = list(c.allowed)
+    return f
+
+
 def table_schema() -> dict:
-    fields = []
-    for c in COLUMNS:
-        f: dict = {
-            "name": c.name,
-            "type": "number" if c.dtype == "float64" else "string",
-            "description": c.meaning,
-            "unit": c.unit,
-            "signConvention": c.sign,
-            "symbol": c.symbol,
-            "group": c.group,
-            "constraints": {"required": c.required},
-        }
-        if c.bounds is not None:
-            f["constraints"]["minimum"], f["constraints"]["maximum"] = c.bounds
-        if c.allowed is not None:
-            f["constraints"]["enum"] = list(c.allowed)
-        fields.append(f)
+    fields = [_field(c) for c in COLUMNS]
+    # Table Schema has no field patterns: families go in an extra property, each with the
+    # regular expression a column name must match to be a member
+    patterns = []
+    for fam in FAMILIES:
+        f = _field(fam.template)
+        f["description"] = fam.template.meaning.replace("'{member}'", "<thruster>")
+        f["namePattern"] = fam.pattern
+        patterns.append(f)
     return {
         "$comment": "GENERATED from mares_logs/frame/columns.py by `python -m mares_logs.frame.schema "
                     "--write`; do not edit by hand.",
         "title": "mares-logs standard frame",
         "description": "One row per distinct sample time; each signal is empty (NaN) where it was not "
-                       "sampled (multi-rate, never forward-filled). Columns prefixed x_ are extensions.",
+                       "sampled (multi-rate, never forward-filled). Columns prefixed x_ are extensions; "
+                       "fieldPatterns declare column families (one column per thruster).",
         "fields": fields,
+        "fieldPatterns": patterns,
         "primaryKey": ["t_s"],
         "missingValues": ["", "NaN"],
         "events": {
@@ -63,6 +75,11 @@ def markdown_table() -> str:
     for c in COLUMNS:
         lines.append(f"| `{c.name}` | {c.symbol} | {c.unit} | {c.sign} | {c.meaning} | "
                      f"{'yes' if c.required else ''} |")
+    for fam in FAMILIES:
+        c = fam.template
+        meaning = c.meaning.replace("'{member}'", "<thruster>")
+        lines.append(f"| `{c.name}` (any thruster name `{fam.member_pattern}`) | {c.symbol} | {c.unit} | "
+                     f"{c.sign} | {meaning} |  |")
     return "\n".join(lines) + "\n"
 
 
