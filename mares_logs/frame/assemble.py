@@ -35,6 +35,13 @@ class Signal:
     provenance: Provenance | None = None
 
 
+def _natural(name: str) -> list:
+    """thrust_m2_n before thrust_m10_n."""
+    import re
+
+    return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
+
+
 @dataclass
 class TimeReport:
     """What :func:`assemble` changed in one signal's timing."""
@@ -141,8 +148,10 @@ def assemble(
             out[idx] = v.astype(float)
         columns[name] = out
     data = pd.DataFrame(columns)
-    # keep declaration order for declared columns, extensions after
+    # keep declaration order for declared columns; family members (thrust_m1_n...) in
+    # name order, then extensions
     ordered = [c for c in COLUMN_BY_NAME if c in data.columns]
+    ordered += sorted((c for c in data.columns if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
     ordered += [c for c in data.columns if c not in COLUMN_BY_NAME]
     data = data[ordered]
     # the grid may start before t0 if a caller gave a later t0; drop negative times (counted)

@@ -271,6 +271,9 @@ class Mapping:
     decoder: dict[str, Any] = dataclasses.field(default_factory=dict)
     params: Params = dataclasses.field(default_factory=Params)
     path: str = ""
+    #: ``[ardusub]``: where an ArduSub log keeps parameters, motor outputs, battery
+    #: voltage, depth, modes and ERR/EV (see :mod:`mares_logs.ingest.ardusub`)
+    ardusub: Any = None
 
     @property
     def name(self) -> str:
@@ -283,7 +286,7 @@ class Mapping:
             raise ConfigError(f"mapping '{self.name}': invalid parameter override ({exc})") from None
 
 
-_TOP_KEYS = {"mapping", "decoder", "params", "column", "event", "mode"}
+_TOP_KEYS = {"mapping", "decoder", "params", "column", "event", "mode", "ardusub"}
 
 
 def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
@@ -310,8 +313,15 @@ def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
     events = tuple(config.from_dict(EventMap, e, f"{where}: [[event]] #{i + 1}")
                    for i, e in enumerate(ev_raw))
     mode = config.from_dict(ModeMap, data["mode"], f"{where}: [mode]") if "mode" in data else None
+    ardusub = None
+    if "ardusub" in data:
+        from .ardusub import check_sources
+
+        if not isinstance(data["ardusub"], dict):
+            raise ConfigError(f"{where}: [ardusub] must be a table")
+        ardusub = check_sources(data["ardusub"], where)
     return Mapping(info=info, columns=columns, events=events, mode=mode, decoder=dict(decoder),
-                   params=params, path=where)
+                   params=params, path=where, ardusub=ardusub)
 
 
 def load_mapping(path: str | Path) -> Mapping:
@@ -417,6 +427,9 @@ class MappingReport:
     unmapped_fields: dict[str, list[str]] = dataclasses.field(default_factory=dict)
     events: int = 0
     notes: list[str] = dataclasses.field(default_factory=list)
+    #: the ``[ardusub]`` step's results (parameters, defaults assumed, vehicle, motors,
+    #: thrust curve, depth reference, plausibility); empty for other mappings
+    ardusub: dict[str, Any] = dataclasses.field(default_factory=dict)
 
     @property
     def mapped(self) -> list[str]:
@@ -429,7 +442,7 @@ class MappingReport:
         return {"mapping": self.mapping, "columns": [c.to_dict() for c in self.columns],
                 "missing": dict(self.missing), "unmapped_tables": list(self.unmapped_tables),
                 "unmapped_fields": {k: list(v) for k, v in self.unmapped_fields.items()},
-                "events": self.events, "notes": list(self.notes)}
+                "events": self.events, "notes": list(self.notes), "ardusub": self.ardusub}
 
 
 @dataclass
@@ -708,12 +721,35 @@ def _map_events(e: EventMap, raw: RawLog, report: MappingReport, events, used) -
         events.append((float(ti), kind, txt, table.name))
 
 
-def apply_mapping(raw: RawLog, mapping: Mapping, vehicle=None) -> MappingResult:
+def _apply_ardusub(raw, mapping: Mapping, report: MappingReport, signals, events, used, done,
+                   vehicle_label: str) -> None:
+    """The ``[ardusub]`` step; its signals get column reports like ``[[column]]`` ones."""
+    from .ardusub import apply_ardusub
+
+    new: list[Signal] = []
+    meta = apply_ardusub(raw, mapping.ardusub, new, events, used, vehicle_given=vehicle_label)
+    for sig in new:
+        if sig.column in done:  # a [[column]] entry already gave it: that one wins
+            continue
+        signals.append(sig)
+        done.add(sig.column)
+        table = raw.tables.get(sig.provenance.source)
+        n_in = len(table) if table is not None else int(sig.t.size)
+        report.columns.append(ColumnReport(sig.column, sig.provenance.source, sig.provenance.field,
+                                           sig.provenance.transform, n_in, int(sig.t.size),
+                                           n_in - int(sig.t.size)))
+    report.ardusub = meta
+    report.notes.extend(meta.get("notes", []))
+
+
+def apply_mapping(raw: RawLog, mapping: Mapping, vehicle=None, vehicle_label: str = "") -> MappingResult:
     """Apply ``mapping`` to ``raw``: signals on the log's clock, events, report.
 
     ``vehicle`` (a :class:`~mares_logs.vehicle.params.VehicleParams`) supplies the thrust
     curve and fluid density when the mapping's parameters say ``"vehicle"``; the shipped
-    default vehicle is loaded if it is needed and not given.
+    default vehicle is loaded if it is needed and not given. ``vehicle_label``: how the
+    user named the vehicle (``--vehicle``), recorded by the ``[ardusub]`` step as the
+    override of the log's own FRAME_CONFIG choice.
     """
     ctx = _Context(mapping.params, vehicle)
     report = MappingReport(mapping=mapping.name)
@@ -748,13 +784,15 @@ def apply_mapping(raw: RawLog, mapping: Mapping, vehicle=None) -> MappingResult:
                                                    rep.invalid))
         else:
             why_not.setdefault(c.name, []).append(f"{c.source_label}: {rep.note}")
-    for name, reasons in why_not.items():
-        if name not in done:
-            report.missing[name] = "; ".join(reasons)
+    if mapping.ardusub is not None:
+        _apply_ardusub(raw, mapping, report, signals, events, used, done, vehicle_label)
     if mapping.mode is not None:
         _map_mode(mapping.mode, raw, report, signals, events, used)
     for e in mapping.events:
         _map_events(e, raw, report, events, used)
+    for name, reasons in why_not.items():
+        if name not in done:
+            report.missing[name] = "; ".join(reasons)
     report.events = len(events)
     report.unmapped_tables = sorted(n for n in raw.tables if n not in used)
     for name, fields in used.items():
