@@ -25,6 +25,9 @@ def register(sub) -> argparse.ArgumentParser:
     add_log_arguments(p)
     p.add_argument("--max-tables", type=int, default=40, metavar="N",
                    help="list at most N tables and unmapped fields (default 40; --json lists all)")
+    p.add_argument("--params", action="store_true",
+                   help="list the log's parameters (ArduSub PARAM_VALUE / PARM: name, value) and "
+                        "every change during the log with its time")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
     return p
@@ -39,6 +42,8 @@ def run(args) -> int:
         d = describe_log(args.log, progress=prog, max_fields=10_000 if args.json else 12,
                          **log_kwargs(args))
     if args.json:
+        if not args.params and "parameters" in d:  # the full list only when asked for
+            d["parameters"] = {k: v for k, v in d["parameters"].items() if k != "values"}
         print_json(d)
         return 0
     n = args.max_tables
@@ -93,5 +98,67 @@ def run(args) -> int:
         print(f"unmapped fields of {table}: {', '.join(fields[:12])}" + (" ..." if len(fields) > 12 else ""))
     if d.get("events"):
         print(f"events: {d['events']}")
+    if "ardusub" in d:
+        _print_ardusub(d)
+    if args.params:
+        _print_params(d)
     print(f"ingest would {d['ingest_would']}")
     return 0
+
+
+def _print_params(d) -> None:
+    p = d.get("parameters")
+    if p is None:
+        print("\nparameters: this mapping reads none")
+        return
+    print(f"\nparameters ({p['count']} from {p['source']}; first value each):")
+    for name, v in p["values"].items():
+        print(f"  {name:<18} {v:g}")
+    print(f"parameter changes during the log ({len(p['changes'])}):")
+    for c in p["changes"]:
+        print(f"  t = {c['t_s']:9.3f} s  {c['name']:<18} {c['old']:g} -> {c['new']:g}")
+
+
+def _print_ardusub(d) -> None:
+    a = d["ardusub"]
+    v = a.get("vehicle") or {}
+    print(f"\nArduSub: vehicle {v.get('name') or 'unknown'} (from {v.get('from')})")
+    print(f"  parameters: {d['parameters']['count']} from {d['parameters']['source']}, "
+          f"{len(d['parameters']['changes'])} changes (--params lists them)")
+    for x in a.get("defaults_assumed", []):
+        print(f"  default assumed: {x}")
+    tc = a.get("thrust_curve", {})
+    volt = tc.get("voltage_v", {})
+    vtxt = (f"battery {volt['median']} V median ({volt['min']}-{volt['max']}) from {tc['voltage_source']}"
+            if "median" in volt else f"nominal {volt.get('nominal')} V")
+    print(f"  thrust: {tc.get('curve', '?').upper()} curve at {vtxt}")
+    mot = a.get("motors", {})
+    for m, pm in mot.get("per_motor", {}).items():
+        print(f"    m{m}: {pm['field']}  MOT_{m}_DIRECTION {pm['direction']} ({pm['direction_source']}), "
+              f"PWM {pm['pwm_range_us'][0]:g}-{pm['pwm_range_us'][1]:g} µs")
+    fl = a.get("fluid", {})
+    print(f"  fluid: SPEC_GRAV {fl.get('spec_grav')} ({fl.get('source')}), {fl.get('pa_per_m'):g} Pa/m")
+    dr = a.get("depth_reference", {})
+    print(f"  depth: {dr.get('method')}" + (f"; {dr['formula']}" if dr.get("formula") else ""))
+    for c in dr.get("cross_checks", []):
+        print(f"    vs {c['against']}: median diff {c['median_diff_m']} m, max |diff| "
+              f"{c['max_abs_diff_m']} m ({c['samples']} samples)")
+    ab = dr.get("above_surface")
+    if ab:
+        state = (f"FLAG: {ab['samples']} of {ab['of']} samples above the surface by more than "
+                 f"{ab['threshold_m']} m (min {ab['min_depth_m']} m)" if ab["flag"] else
+                 f"never above the surface by more than {ab['threshold_m']} m")
+        print(f"    {state}")
+    pl = a.get("plausibility", {})
+    for g in pl.get("mixer", []):
+        print(f"  mixer check ({g.get('group', '')}): {g['result']}")
+    h = pl.get("vertical_force_vs_heave", {})
+    if h:
+        corr = (f" (corr accel {h.get('corr_with_heave_accel')}, rate {h.get('corr_with_heave_rate')})"
+                if h.get("corr_with_heave_accel") is not None else "")
+        print(f"  vertical force vs heave: {h['result']}{corr}")
+        for k, c in (h.get("if_reversed") or {}).items():
+            print(f"    if {k} reversed: corr accel {c['corr_with_heave_accel']}, "
+                  f"rate {c['corr_with_heave_rate']}")
+    for n in a.get("notes", []):
+        print(f"  note: {n}")

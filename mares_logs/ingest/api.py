@@ -53,6 +53,23 @@ def _vehicle(vehicle):
     return load_vehicle(vehicle)
 
 
+def _params_since(params: dict[str, Any], t0: float) -> dict[str, Any]:
+    """Parameter changes timed like the frame (t_s: seconds since the log's start)."""
+    out = dict(params)
+    out["changes"] = [{"t_s": c["t"] - t0, **{k: v for k, v in c.items() if k != "t"}}
+                      for c in params.get("changes", [])]
+    return out
+
+
+def _label(vehicle) -> str:
+    """How the user named the vehicle (a name or a file), for the record."""
+    if vehicle is None:
+        return ""
+    if isinstance(vehicle, str | Path):
+        return str(vehicle)
+    return str(getattr(vehicle, "name", "") or "given")
+
+
 def _decode(decoder, path: Path, options: dict[str, Any], progress) -> RawLog:
     try:
         return decoder.decode(path, options or None, progress=progress)
@@ -167,7 +184,7 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
     if params:
         m = m.with_params(**params)
     vp = _vehicle(vehicle)
-    result = apply_mapping(raw, m, vehicle=vp)
+    result = apply_mapping(raw, m, vehicle=vp, vehicle_label=_label(vehicle))
     rep = result.report
     got = {s.column for s in result.signals}
     missing = [c for c in REQUIRED if c != "t_s" and c not in got]
@@ -195,12 +212,21 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
         start_unix = t0
     elif raw.start_time_unix_s is not None:
         start_unix = raw.start_time_unix_s + t0
-    ingest_report = {"decode": raw.report.to_dict(), "mapping": rep.to_dict(), "notes": notes}
+    mrep = rep.to_dict()
+    mrep.pop("ardusub", None)  # kept once, in extra (below)
+    ingest_report = {"decode": raw.report.to_dict(), "mapping": mrep, "notes": notes}
+    extra: dict[str, Any] = {"clock": raw.clock}
+    if raw.format == "mcap":
+        extra["mcap_metadata"] = raw.metadata.get("mcap_metadata", {})
+    vehicle_name = getattr(vp, "name", "") if vp is not None else ""
+    if rep.ardusub:
+        # the log's own parameters and what was made of them, for the report and later stages
+        ardu = dict(rep.ardusub)
+        extra["parameters"] = _params_since(ardu.pop("parameters"), t0)
+        extra["ardusub"] = ardu
+        vehicle_name = vehicle_name or (ardu.get("vehicle") or {}).get("name") or ""
     meta = FrameMeta(start_time_unix_s=start_unix, source_path=str(path), source_format=raw.format,
-                     mapping=m.name, vehicle=getattr(vp, "name", "") if vp is not None else "",
-                     ingest_report=ingest_report,
-                     extra={"clock": raw.clock, "mcap_metadata": raw.metadata.get("mcap_metadata", {})}
-                     if raw.format == "mcap" else {"clock": raw.clock})
+                     mapping=m.name, vehicle=vehicle_name, ingest_report=ingest_report, extra=extra)
     frame, _ = assemble(result.signals, t0=t0, events=events, meta=meta, start_time_is_unix=False)
     if raw.report.stopped_early:
         notes.append(f"partial: {_damage_sentence(raw.report)}; everything before it was ingested")
@@ -289,9 +315,13 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
                                "write a mapping (README, 'Mapping files')") if raw.tables else \
             "fail: " + (_damage_sentence(raw.report) or "no messages")
         return out
-    result = apply_mapping(raw, m, vehicle=_vehicle(vehicle))
+    result = apply_mapping(raw, m, vehicle=_vehicle(vehicle), vehicle_label=_label(vehicle))
     rep = result.report
     out["mapped"] = [c.to_dict() for c in rep.columns]
+    if rep.ardusub:
+        ardu = dict(rep.ardusub)
+        out["parameters"] = _params_since(ardu.pop("parameters"), t0 or 0.0)
+        out["ardusub"] = ardu
     out["not_mapped_columns"] = dict(rep.missing)
     out["unmapped_tables"] = rep.unmapped_tables
     out["unmapped_fields"] = rep.unmapped_fields
