@@ -1,9 +1,8 @@
 """combine_fields: several fields of one table -> one frame column (e.g. a thruster pair).
 
 Engine unit tests (sum / mean, per-field signs, invalid values counted per field, transforms
-applied per field before combining, strict keys) and real-log tests: the ArduSub presets'
-bow / stern forces equal the sum of the pair's per-motor forces computed here from the raw
-PWM, independently of the mapping engine.
+applied per field before combining, strict keys). The ArduSub presets no longer sum thruster
+pairs (they map each motor with the log's own MOT_n_DIRECTION): tests/test_ardusub_ingest.py.
 """
 
 import tomllib
@@ -13,14 +12,8 @@ import numpy as np
 import pytest
 
 from mares_logs.errors import ConfigError
-from mares_logs.ingest import open_log
-from mares_logs.ingest.dataflash import decode_dataflash
-from mares_logs.ingest.mapping import apply_mapping, mapping_from_dict, preset_by_name
+from mares_logs.ingest.mapping import apply_mapping, mapping_from_dict
 from mares_logs.ingest.raw import RawLog, RawTable
-from mares_logs.ingest.tlog import decode_tlog
-
-# ArduSub BlueROV2 Heavy MOT_5..8_DIRECTION (the PARAM_VALUEs of ardusub-small.tlog)
-HEAVY_DIRECTIONS = {5: -1.0, 6: 1.0, 7: 1.0, 8: -1.0}
 
 
 def _mapping(text: str):
@@ -183,109 +176,3 @@ def test_combine_is_for_numeric_columns_only():
 
 
 # -- the ArduSub presets on real logs ----------------------------------------------------------
-def _logged_directions(raw, table, name_field, value_field) -> dict[int, float]:
-    """MOT_n_DIRECTION parameters as the log recorded them (last value wins)."""
-    tab = raw.tables[table]
-    out = {}
-    for name, value in zip(tab.fields[name_field], tab.fields[value_field]):
-        name = str(name)
-        if name.startswith("MOT_") and name.endswith("_DIRECTION"):
-            out[int(name[4:-10])] = float(value)
-    return out
-
-
-def test_preset_signs_are_the_logged_motor_directions(real_logs):
-    """The Heavy tlog records MOT_5..8_DIRECTION; the 6-thruster bench log (FRAME_CONFIG 1)
-    records MOT_5/6_DIRECTION: both agree with the presets' combine_signs."""
-    heavy = _logged_directions(decode_tlog(real_logs / "ardusub-small.tlog"), "PARAM_VALUE",
-                               "param_id", "param_value")
-    assert {k: heavy[k] for k in range(5, 9)} == HEAVY_DIRECTIONS
-    bench = _logged_directions(decode_dataflash(real_logs / "ardusub-bench.BIN"), "PARM",
-                               "Name", "Value")
-    assert (bench[5], bench[6]) == (HEAVY_DIRECTIONS[5], HEAVY_DIRECTIONS[6])
-
-
-def _force_down(curve, pwm, motor):
-    """+z (down) force of one BlueROV2 Heavy vertical motor from its logged PWM, written out
-    here without the mapping engine: ArduSub's output is MOT_n_DIRECTION x the motor's
-    thrust (climb factor -1, so + thrust pushes down), the curve is symmetric about 1500."""
-    return HEAVY_DIRECTIONS[motor] * np.asarray(curve.force(np.asarray(pwm, float)), float)
-
-
-@pytest.mark.parametrize("name, table, fmt", [
-    ("ardusub-sea-guided.BIN", "RCOU", "C{}"),
-    ("ardusub-small.tlog", "SERVO_OUTPUT_RAW", "servo{}_raw"),
-])
-def test_ardusub_pair_force_is_sum_of_motor_forces(real_logs, vehicle, name, table, fmt):
-    path = real_logs / name
-    raw = (decode_dataflash if name.endswith(".BIN") else decode_tlog)(path)
-    tab = raw.tables[table]
-    pwm = {k: tab.fields[fmt.format(k)].astype(float) for k in range(5, 9)}
-    assert all((p > 0).all() for p in pwm.values())  # 8-thruster frame: no unused channel
-    curve = vehicle.thrust_curve
-    want_bow = _force_down(curve, pwm[5], 5) + _force_down(curve, pwm[6], 6)
-    want_stern = _force_down(curve, pwm[7], 7) + _force_down(curve, pwm[8], 8)
-    fr = open_log(path, vehicle=vehicle).frame
-    assert np.all(np.diff(tab.t) > 0)  # the table is in time order, as the frame's series
-    for col, want in (("thrust_bow_n", want_bow), ("thrust_stern_n", want_stern)):
-        t, v = fr.series(col)
-        assert v.size == tab.t.size, col  # every sample kept
-        np.testing.assert_allclose(np.diff(t), np.diff(tab.t), atol=1e-6, err_msg=col)
-        np.testing.assert_allclose(v, want, atol=1e-9, err_msg=col)
-    assert np.abs(want_bow).max() > 1.0 and np.abs(want_stern).max() > 1.0  # not all neutral
-    # the raw column is motor 5's / 7's PWM as logged
-    np.testing.assert_array_equal(fr.series("thrust_bow_raw")[1], pwm[5])
-    np.testing.assert_array_equal(fr.series("thrust_stern_raw")[1], pwm[7])
-    assert not any(c.startswith("x_thrust_") for c in fr.data.columns)
-
-
-def test_ardusub_heavy_directions_fit_the_sea_log(real_logs):
-    """The preset's per-motor signs are the small.tlog vehicle's MOT_n_DIRECTION; on the
-    sea log (another Heavy, no parameters logged) they are, up to an overall sign (fixed by
-    the heave-rate test below), the only choice for which the
-    four thrusts have no component outside heave/pitch/roll (t5 - t6 - t7 + t8 = 0 for
-    any AP_Motors6DOF command), so they hold there too."""
-    rc = decode_dataflash(real_logs / "ardusub-sea-guided.BIN").tables["RCOU"]
-    d = {k: rc.fields[f"C{k}"].astype(float) - 1500.0 for k in range(5, 9)}
-
-    def resid(signs):
-        t = [s * d[k] for s, k in zip(signs, range(5, 9))]
-        return float(np.sqrt(np.mean((t[0] - t[1] - t[2] + t[3]) ** 2)))
-
-    ours = resid([HEAVY_DIRECTIONS[k] for k in range(5, 9)])
-    others = [resid((1.0, a, b, c)) for a in (1, -1) for b in (1, -1) for c in (1, -1)
-              if (a, b, c) != (-1, -1, 1)]
-    assert ours < 5.0 and min(others) > 4 * ours
-    for preset in ("ardusub-dataflash", "ardusub-tlog"):
-        cols = [c for c in preset_by_name(preset).columns if c.combine_fields]
-        signs = {c.name: c.combine_signs for c in cols}
-        assert signs == {"thrust_bow_n": (-1.0, 1.0), "thrust_stern_n": (1.0, -1.0)}, preset
-
-
-def test_ardusub_channels_7_8_unused_leave_stern_missing(real_logs, vehicle):
-    """ardusub-bench.BIN logs C7 = C8 = 0 (unused): the bow force is the sum of motors 5
-    and 6, the stern pair and its single-motor fallback have no valid sample, so the stern
-    column is missing (counted, with the reason), as for a 6-thruster frame."""
-    path = real_logs / "ardusub-bench.BIN"
-    rc = decode_dataflash(path).tables["RCOU"]
-    assert (rc.fields["C7"] == 0).all() and (rc.fields["C8"] == 0).all()
-    res = open_log(path, vehicle=vehicle)
-    want = (_force_down(vehicle.thrust_curve, rc.fields["C5"], 5)
-            + _force_down(vehicle.thrust_curve, rc.fields["C6"], 6))
-    np.testing.assert_allclose(res.frame.series("thrust_bow_n")[1], want, atol=1e-9)
-    assert "thrust_stern_n" not in res.frame.data
-    why = res.mapping_report.missing["thrust_stern_n"]
-    assert "sum(C7, C8)" in why and "RCOU.C7" in why
-
-
-def test_sea_log_total_vertical_force_pushes_the_way_the_vehicle_moves(real_logs, vehicle):
-    """Physics check of the signs: on the sea log the total vertical force (bow + stern,
-    + down) correlates positively with the heave rate dz/dt (+ down). Measured: 0.46 with
-    the preset's signs; the former motor-5 + motor-7 mapping gave -0.32."""
-    fr = open_log(real_logs / "ardusub-sea-guided.BIN", vehicle=vehicle).frame
-    tz, z = fr.series("depth_m")
-    tb, bow = fr.series("thrust_bow_n")
-    ts, stern = fr.series("thrust_stern_n")
-    total = bow + np.interp(tb, ts, stern)
-    w = np.interp(tb, tz, np.gradient(z, tz))
-    assert np.corrcoef(total, w)[0, 1] > 0.3

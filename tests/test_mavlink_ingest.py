@@ -15,17 +15,17 @@ BINS = ["ardusub-bench.BIN", "ardusub-sea-guided.BIN"]
 
 
 @pytest.mark.parametrize("name", TLOGS + BINS)
-def test_real_mavlink_logs_ingest(real_logs, vehicle, name):
+def test_real_mavlink_logs_ingest(real_logs, name):
     res = open_log(real_logs / name)
     assert res.preset_name == ("ardusub-tlog" if name.endswith(".tlog") else "ardusub-dataflash")
     d = res.frame.data
-    for col in ("depth_m", "pitch_rad", "pitch_rate_rad_s", "thrust_bow_n", "mode"):
+    for col in ("depth_m", "pitch_rad", "pitch_rate_rad_s", "thrust_m5_n", "mode"):
         assert d[col].notna().sum() > 0, col
-    lim = 2 * vehicle.thrusters.vertical_limit_n  # ArduSub presets: the sum of a thruster pair
-    for col in ("thrust_bow_n", "thrust_stern_n"):
-        if col in d:
-            v = d[col].dropna()
-            assert (v.abs() <= lim).all(), col
+    lim = 70.0  # N: one T200 at 20 V reaches 65.9 N; per-motor columns, no pair sums
+    for col in [c for c in d.columns if c.startswith("thrust_m") and c.endswith("_n")]:
+        v = d[col].dropna()
+        assert (v.abs() <= lim).all(), col
+    assert "thrust_bow_n" not in d and "thrust_stern_n" not in d
     assert (d["pitch_rad"].dropna().abs() < 1.0).all()  # radians, not degrees
     assert any("format: " in n for n in res.notes) and any("mapping: " in n for n in res.notes)
 
@@ -43,12 +43,12 @@ def test_tlog_frame_depth_agrees_with_relative_alt(real_logs):
 
 def test_tlog_thruster_signs(real_logs):
     d = open_log(real_logs / "ardusub-small.tlog").frame.data
-    both = d[["thrust_bow_n", "thrust_bow_raw"]].dropna()
-    # thrust_bow_raw is motor 5's PWM; this vehicle's MOT_5_DIRECTION = -1, so a pulse above
-    # neutral pushes UP (and motor 6, direction +1, mirrors it in this pure-heave log)
-    assert ((both.thrust_bow_n < 0) == (both.thrust_bow_raw > 1525)).all()  # + pushes down
-    assert ((both.thrust_bow_n > 0) == (both.thrust_bow_raw < 1475)).all()
-    assert (both.thrust_bow_n > 0).any() and (both.thrust_bow_n < 0).any()
+    both = d[["thrust_m5_n", "thrust_m5_raw"]].dropna()
+    # this vehicle's MOT_5_DIRECTION = -1 (its PARAM_VALUE), so a pulse above the T200's
+    # dead band pushes UP (- along motor 5's direction, + down)
+    assert ((both.thrust_m5_n < 0) == (both.thrust_m5_raw > 1528)).all()
+    assert ((both.thrust_m5_n > 0) == (both.thrust_m5_raw < 1472)).all()
+    assert (both.thrust_m5_n > 0).any() and (both.thrust_m5_n < 0).any()
 
 
 def test_sea_dataflash_depth_and_modes(real_logs):
