@@ -72,15 +72,14 @@ def test_shipped_samples(repo, capsys, name, thruster):
         assert [e["thruster"] for e in out["events"]] == [thruster]
 
 
-def test_real_bluerov_log_with_the_mares_model_is_a_model_mismatch(real_logs, capsys):
-    # a BlueROV2 Heavy sea test read with the MARES vehicle file: the filter cannot be
-    # consistent, and the γ it produces must not be reported as a thruster fault
-    assert main(["fdi", str(real_logs / "ardusub-sea-guided.BIN"), "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["model_mismatch"] is True and out["verdict"].startswith("MODEL MISMATCH")
-    # with the pair-summed thruster mapping the pre-event fit is 2.1 (< max_nis_ratio) but
-    # still far outside its χ² bounds; the event needs a stern stronger than modelled (γ_s < 0)
-    assert out["model_fit"]["consistent"] is False
+def test_real_bluerov_log_is_refused_in_one_line_until_fdi_reads_per_motor_forces(real_logs, capsys):
+    # since issue 12 a BlueROV2 Heavy log gives thrust_m1_n..thrust_m8_n (its own motor
+    # directions), not the MARES bow/stern pair: the two-thruster EKF refuses it clearly
+    # (input error, exit 2) instead of reading a summed pair; the lead generalises the EKF next
+    assert main(["fdi", str(real_logs / "ardusub-sea-guided.BIN"), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "ardusub-sea-guided.BIN" in err and "thrust_stern_n" in err and "thrust_m5_n" in err
+    assert err.count("\n") == 1
 
 
 def test_samples_fit_the_model(repo, capsys):

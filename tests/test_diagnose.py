@@ -216,6 +216,21 @@ def test_model_that_does_not_fit_gives_no_attribution(real_logs, tmp_path):
     copy = tmp_path / "not_this_vehicle.toml"
     copy.write_text(open(load_vehicle().source, encoding="utf-8").read(), encoding="utf-8")
     frame = load_input(real_logs / "ardusub-sea-guided.BIN")
+    # the log gives per-motor forces (issue 12); the MARES model wants a bow/stern pair:
+    # rebuild the input this test was written for (the presets' former pair sums: each
+    # motor's PWM through the MARES curve, signed with the Heavy's MOT_5..8_DIRECTION
+    # -1 1 1 -1, front pair = bow, rear pair = stern)
+    curve = load_vehicle().thrust_curve
+    data = frame.data.copy()
+
+    def f(m):
+        raw = data[f"thrust_m{m}_raw"].to_numpy(float)
+        return np.where(np.isfinite(raw), np.asarray(curve.force(np.nan_to_num(raw, nan=1500.0)), float),
+                        np.nan)
+
+    data["thrust_bow_n"] = -f(5) + f(6)
+    data["thrust_stern_n"] = f(7) - f(8)
+    frame = replace(frame, data=data)
     d = diagnose(frame, load_vehicle(copy), load_analysis_config(), load_diagnose_config())
     assert d.status == "no_estimates" and "does not describe" in d.reason
     assert d.attribution is not None and d.attribution.verdict == "undetermined"

@@ -51,39 +51,18 @@ def fleet(real_logs, tmp_path_factory):
     return out, by_name
 
 
-def test_real_bluerov_log_is_model_mismatch_not_fault(fleet):
+def test_real_bluerov_log_is_not_analysed_not_fault(fleet):
+    """Since issue 12 the ArduSub presets give per-motor forces (thrust_m1_n..), not the
+    MARES bow/stern pair: the FDI stage refuses the log (until it reads any thruster
+    layout) and the report says so instead of showing a fault. The model-mismatch
+    verdict this test checked before comes back with the generalised EKF."""
     out, by = fleet
     s = by[SEA]["summary"]
-    assert s["status"] == "model_mismatch" and s["model_mismatch"] is True
-    assert s["faulty_thrusters"] == []
-    assert not s["headline"].upper().startswith("FAULT")
-    fit = s["model_fit"]
-    assert fit["mismatch"] is True and fit["limit"] == 3.0
-    assert fit["ratio"] > fit["upper"]  # outside the χ² bounds of a filter that fits, either way
-    assert fit["nis_mismatch"] == (fit["ratio"] > fit["limit"])
-    assert fit["nis_mismatch"] or fit["implausible_events"]  # the stage said why
-    assert fit["stage_verdict"].startswith("MODEL MISMATCH")  # the stage's own verdict, carried over
+    assert s["status"] == "not_analysed", s
+    assert s.get("faulty_thrusters", []) == []
+    assert "not run" in s["headline"].lower()  # no fault headline
     html = (out / by[SEA]["report"]).read_text()
-    box = _verdict_section(html)
-    assert "data-status='model_mismatch'" in box and "v-mismatch" in box
-    assert "FAULT" not in box  # no fault headline, no fault wording in capitals anywhere in the box
-    assert f"mean NIS/dof = {fit['ratio']:.1f}" in box
-    assert f"[{fit['lower']:.2f}, {fit['upper']:.2f}]" in box
-    if fit["nis_mismatch"]:
-        assert "The filter is inconsistent with this log" in box
-    for e in fit["implausible_events"]:
-        th, (lo, hi) = e["thruster"], e["gamma_ci95"]
-        assert f"needs the {th} thruster to push harder" in box
-        assert f"γ_{th[0]} = {e['gamma']:.2f} (95 % interval {lo:.2f} to {hi:.2f}" in box
-        assert hi < fit["min_fault_gamma"]
-    assert "not evidence" in box
-    assert "mares-analyze diagnose" in box and "vehicle file" in box and "units" in box
-    # the detector's would-be event is listed, collapsed and marked not trusted
-    m = re.search(r"<details class='untrusted'><summary>(.*?)</summary>(.*?)</details>", box, re.S)
-    assert m and "NOT TRUSTED (1)" in m.group(1)
-    assert re.search(r"<b>(stern|bow)</b>", m.group(2))
-    assert "<title>" in html and "FAULT" not in html.split("<title>")[1].split("</title>")[0]
-    assert re.search(r"(stern|bow) onset \(not trusted\)", html)
+    assert "thrust_stern_n" in html and "thrust_m5_n" in html  # why: what it needs, what it has
 
 
 def test_sample_log_with_a_real_fault_still_reads_fault(fleet):
@@ -103,12 +82,12 @@ def test_fleet_index_shows_both_verdicts(fleet):
     rows = {Path(e["log"]).name: re.search(rf"<tr class='st-(\w+)'><td><a href='{re.escape(e['report'])}'>"
                                            r".*?</tr>", index, re.S) for e in by.values()}
     sea, bow = rows[SEA], rows[SAMPLE.name]
-    assert sea and sea.group(1) == "model_mismatch"
-    assert "data-sort='model_mismatch'><b>model mismatch</b>" in sea.group(0)  # sortable by status
+    # the ArduSub log gives per-motor forces since issue 12: not analysed (no MARES pair)
+    assert sea and sea.group(1) == "not_analysed"
     assert "FAULT" not in sea.group(0) and "<td>—</td>" in sea.group(0)  # no faulty thruster named
     assert bow and bow.group(1) == "fault"
     assert "data-sort='fault'><b>FAULT</b>" in bow.group(0) and "<td>bow</td>" in bow.group(0)
-    assert "1 FAULT" in index and "1 model mismatch" in index
+    assert "1 FAULT" in index
 
 
 @pytest.fixture(scope="module")
