@@ -117,6 +117,7 @@ def assemble(
     report = AssemblyReport()
     provenance: dict[str, Provenance] = dict(meta.provenance) if meta else {}
     seen: set[str] = set()
+    rates: dict[int, float | None] = {}  # per distinct time array (columns of one table share it)
     for sig in signals:
         if sig.column in seen:
             raise ConfigError(f"two sources map to column '{sig.column}'")
@@ -125,21 +126,30 @@ def assemble(
         report.per_column[sig.column] = rep
         cleaned.append((sig.column, t, v))
         if sig.provenance is not None:
-            rate = None
-            if t.size > 1:
-                dt = float(np.median(np.diff(t)))
-                rate = round(1.0 / dt, 3) if dt > 0 else None
+            rate = rates.get(id(t), False)
+            if rate is False:
+                rate = None
+                if t.size > 1:
+                    dt = float(np.median(np.diff(t)))
+                    rate = round(1.0 / dt, 3) if dt > 0 else None
+                rates[id(t)] = rate
             p = sig.provenance
             provenance[sig.column] = Provenance(p.source, p.field, rate, p.transform)
-    times: Sequence[np.ndarray] = [t for _, t, _ in cleaned if t.size]
+    # signals of one table share their time array (e.g. 16 per-motor columns): each
+    # distinct array once, for the grid and for the sample positions in it
+    distinct = {id(t): t for _, t, _ in cleaned if t.size}
+    times: Sequence[np.ndarray] = list(distinct.values())
     if not times:
         raise InputError("no samples to build a frame from")
     grid = np.unique(np.concatenate(times))
+    positions: dict[int, np.ndarray] = {}
     if t0 is None:
         t0 = float(grid[0])
     columns: dict[str, np.ndarray] = {"t_s": grid - t0}
     for name, t, v in cleaned:
-        idx = np.searchsorted(grid, t)
+        idx = positions.get(id(t))
+        if idx is None:
+            idx = positions[id(t)] = np.searchsorted(grid, t)
         if name in STRING_COLUMNS or v.dtype.kind in "OUS":
             out = np.full(grid.size, None, dtype=object)
             out[idx] = v
@@ -147,13 +157,12 @@ def assemble(
             out = np.full(grid.size, np.nan)
             out[idx] = v.astype(float)
         columns[name] = out
-    data = pd.DataFrame(columns)
     # keep declaration order for declared columns; family members (thrust_m1_n...) in
-    # name order, then extensions
-    ordered = [c for c in COLUMN_BY_NAME if c in data.columns]
-    ordered += sorted((c for c in data.columns if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
-    ordered += [c for c in data.columns if c not in COLUMN_BY_NAME]
-    data = data[ordered]
+    # name order, then extensions (ordered before the DataFrame is built: no copy)
+    ordered = [c for c in COLUMN_BY_NAME if c in columns]
+    ordered += sorted((c for c in columns if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
+    ordered += [c for c in columns if c not in COLUMN_BY_NAME]
+    data = pd.DataFrame({c: columns[c] for c in ordered})
     # the grid may start before t0 if a caller gave a later t0; drop negative times (counted)
     before = data["t_s"].to_numpy() < 0
     if before.any():

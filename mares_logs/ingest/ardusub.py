@@ -175,10 +175,12 @@ def _field(raw: RawLog, ref: FieldRef, used) -> tuple[np.ndarray, np.ndarray, Ra
     ok = np.isfinite(a) & np.isfinite(table.t)
     if ref.invalid:
         ok &= ~np.isin(a, np.asarray(ref.invalid, dtype=float))
-    t, v = table.t[ok], a[ok] * ref.scale
-    order = np.argsort(t, kind="stable")
+    t, v = (table.t, a * ref.scale) if ok.all() else (table.t[ok], a[ok] * ref.scale)
     used.setdefault(table.name, set()).add(ref.field)
-    return t[order], v[order], table
+    if t.size > 1 and not np.all(t[1:] >= t[:-1]):  # telemetry is nearly always in order
+        order = np.argsort(t, kind="stable")
+        t, v = t[order], v[order]
+    return t, v, table
 
 
 def _robust_sigma(x: np.ndarray) -> float:
@@ -209,8 +211,9 @@ def _corr(a: np.ndarray, b: np.ndarray) -> float:
     if a.size < 10:
         return float("nan")
     a, b = a - a.mean(), b - b.mean()
-    den = math.sqrt(float(a @ a) * float(b @ b))
-    return float(a @ b / den) if den > 0 else float("nan")
+    # elementwise sums, not BLAS dot: on a loaded machine BLAS threads cost more than the sum
+    den = math.sqrt(float(np.sum(a * a)) * float(np.sum(b * b)))
+    return float(np.sum(a * b) / den) if den > 0 else float("nan")
 
 
 def _r(x: float, nd: int = 4) -> float | None:
@@ -279,6 +282,7 @@ def apply_ardusub(raw: RawLog, src: ArdusubSources, signals: list[Signal], event
     per_motor: dict[int, dict[str, Any]] = {}
     pwm_series: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     missing_dir = []
+    volt_at: dict[int, tuple] = {}  # battery voltage (and curve weights) at a table's times
     for m, out_n in motors.items():
         got = _field(raw, FieldRef(src.motors.source, src.motors.field.format(n=out_n),
                                    invalid=src.motors.invalid), used)
@@ -289,19 +293,20 @@ def apply_ardusub(raw: RawLog, src: ArdusubSources, signals: list[Signal], event
         if name not in params:
             missing_dir.append(m)
         d = params.at(name, t, float(dflt["direction"]))
-        if volt_t is None:
-            v = np.full(t.shape, curve.nominal_voltage_v)
-        else:
-            v = np.interp(t, volt_t, volt_v)
-        f = d * curve.force(pwm, v)
+        got_v = volt_at.get(id(t))
+        if got_v is None or got_v[0].shape != t.shape:
+            v = (np.full(t.shape, curve.nominal_voltage_v) if volt_t is None
+                 else np.interp(t, volt_t, volt_v))
+            got_v = volt_at[id(t)] = (v, curve.weights(v))
+        f = d * curve.force(pwm, got_v[0], weights=got_v[1])
         col = f"thrust_m{m}_n"
         fieldname = src.motors.field.format(n=out_n)
         transform = f"MOT_{m}_DIRECTION * {curve.name}(PWM, battery V)"
         signals.append(Signal(col, t, f, Provenance(table.name, fieldname, None, transform)))
-        signals.append(Signal(f"thrust_m{m}_raw", t.copy(), pwm.copy(),
+        signals.append(Signal(f"thrust_m{m}_raw", t, pwm,
                               Provenance(table.name, fieldname, None, "as logged")))
         pwm_series[m] = (t, pwm, d)
-        dirs = sorted({float(x) for x in np.unique(d)})
+        dirs = sorted({float(d.min()), float(d.max())})
         per_motor[m] = {"column": col, "output": out_n, "field": f"{table.name}.{fieldname}",
                         "samples": int(t.size), "direction": dirs[0] if len(dirs) == 1 else dirs,
                         "direction_source": "log" if name in params else "default",
@@ -515,16 +520,16 @@ def _events(raw, src: ArdusubSources, tab, events: list, used) -> dict[str, Any]
             if reasons is not None:
                 used[table.name].add(src.mode.reason)
             order = np.argsort(table.t, kind="stable")
-            prev = None
+            kf = keys[order].astype(float)
+            ok = np.isfinite(table.t[order]) & np.isfinite(kf)
+            order, kf = order[ok], kf[ok]
+            if reasons is None and order.size:
+                # telemetry HEARTBEATs repeat the mode: only a new value is a change (DataFlash
+                # MODE records are changes; a repeat there is a re-entry and kept)
+                new = np.concatenate([[True], kf[1:] != kf[:-1]])
+                order = order[new]
             for i in order:
-                if not np.isfinite(table.t[i]) or not np.isfinite(float(keys[i])):
-                    continue
                 k = str(int(keys[i]))
-                # DataFlash MODE records are changes (a repeat is a re-entry); telemetry
-                # HEARTBEATs repeat the mode, so only a new value is a change
-                if k == prev and reasons is None:
-                    continue
-                prev = k
                 name = tab["modes"].get(k, f"mode {k}")
                 text, kind = name, "mode_change"
                 if reasons is not None:
@@ -580,11 +585,21 @@ def _plausibility(signals, pwm_series, frame, pwm_min, pwm_max, depth_meta) -> d
     return out
 
 
-def _common(pwm_series, motors) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Rows where every motor in ``motors`` has a sample at the same time."""
+#: the plausibility checks are statistics over the log: at most this many samples each
+MAX_CHECK_SAMPLES = 20_000
+
+
+def _common(pwm_series, motors, max_rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Rows where every motor in ``motors`` has a sample at the same time (every k-th row
+    when there are more than ``max_rows``: the checks are statistics)."""
     if any(m not in pwm_series for m in motors):
         return None
     t = pwm_series[motors[0]][0]
+    if all(pwm_series[m][0] is t or np.array_equal(pwm_series[m][0], t) for m in motors[1:]):
+        # the usual case: every motor from the same table, no invalid sample
+        k = max(1, t.size // max_rows)
+        return (t[::k], np.stack([pwm_series[m][1][::k] for m in motors], axis=1),
+                np.stack([pwm_series[m][2][::k] for m in motors], axis=1))
     for m in motors[1:]:
         t = np.intersect1d(t, pwm_series[m][0])
     if t.size == 0:
@@ -616,12 +631,14 @@ def _mixer_check(pwm_series, frame, pwm_min, pwm_max) -> list[dict[str, Any]]:
             entry["result"] = "not checkable: the mixer drives these motors independently"
             res.append(entry)
             continue
-        com = _common(pwm_series, ms)
+        com = _common(pwm_series, ms, 2 * MAX_CHECK_SAMPLES)
         if com is None:
             entry["result"] = "not checked: motors missing or never sampled together"
             res.append(entry)
             continue
         _, pw, d = com
+        step = max(1, pw.shape[0] // (2 * MAX_CHECK_SAMPLES))  # a statistic: a subset does
+        pw, d = pw[::step], d[::step]
         span = np.where(pw >= NEUTRAL_PWM_US, pwm_max - NEUTRAL_PWM_US, NEUTRAL_PWM_US - pwm_min)
         out = d * (pw - NEUTRAL_PWM_US) / span
         active = (np.abs(out).max(axis=1) > 0.05) & (np.abs(out).max(axis=1) < 0.98)  # moving, not clipped
@@ -634,7 +651,9 @@ def _mixer_check(pwm_series, frame, pwm_min, pwm_max) -> list[dict[str, Any]]:
         v = null[0]
         scale = float(np.sqrt(np.mean(o ** 2)))
         signs = np.array(list(itertools.product((1.0, -1.0), repeat=len(ms))))
-        resid = np.sqrt(np.mean(((o[:, None, :] * signs[None]) @ v) ** 2, axis=0)) / scale  # per pattern
+        r = o * v
+        gram = np.einsum("ni,nj->ij", r, r) / r.shape[0]  # mean of (s . r)^2 = s G s for each s
+        resid = np.sqrt(np.maximum(np.einsum("pi,ij,pj->p", signs, gram, signs), 0.0)) / scale
         base = float(resid[0])  # all +1: the directions as used
         # s and -s leave the same residual (an overall sign the mixer cannot see): keep the
         # one with fewer flips
@@ -667,17 +686,21 @@ def _heave_check(signals, frame, flip: set[int] = frozenset()) -> dict[str, Any]
         return {"result": "not checked: vertical motors or depth missing"}
     dep = by["depth_m"]
     t_f = by[cols[0]].t
-    for c in cols[1:]:
-        t_f = np.intersect1d(t_f, by[c].t)
+    same = all(by[c].t is t_f or np.array_equal(by[c].t, t_f) for c in cols[1:])
+    if not same:
+        for c in cols[1:]:
+            t_f = np.intersect1d(t_f, by[c].t)
     if t_f.size < 20 or dep.t.size < 20:
         return {"result": "not checked: too few samples"}
-    fz = sum((-1.0 if m in flip else 1.0) * by[c].values[np.searchsorted(by[c].t, t_f)]
+    fz = sum((-1.0 if m in flip else 1.0) * (by[c].values if same else
+                                              by[c].values[np.searchsorted(by[c].t, t_f)])
              for m, c in zip(vertical, cols))
     dt = float(np.median(np.diff(dep.t)))
     if not dt > 0:
         return {"result": "not checked: depth timing"}
-    step = max(dt, 0.1)
-    grid = np.arange(max(dep.t[0], t_f[0]), min(dep.t[-1], t_f[-1]), step)
+    start, end = max(dep.t[0], t_f[0]), min(dep.t[-1], t_f[-1])
+    step = max(dt, 0.1, (end - start) / MAX_CHECK_SAMPLES)  # 10 Hz is plenty for heave
+    grid = np.arange(start, end, step)
     if grid.size < 50:
         return {"result": "not checked: depth and thrust overlap too short"}
     z = np.interp(grid, dep.t, dep.values)

@@ -51,16 +51,24 @@ class VoltageCurve:
         w = (v - self.voltage_v[lo]) / (self.voltage_v[hi] - self.voltage_v[lo])
         return lo, np.clip(w, 0.0, 1.0)
 
-    def force(self, pwm_us, voltage_v) -> np.ndarray:
+    def weights(self, voltage_v) -> tuple[np.ndarray, np.ndarray]:
+        """(lower curve index, blend weight) per voltage: reusable for several thrusters
+        sampled at the same times (:meth:`force` ``weights=``)."""
+        return self._weights(np.asarray(voltage_v, dtype=float).ravel())
+
+    def force(self, pwm_us, voltage_v, weights: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
         """Force [N] at each PWM [µs] and voltage [V] (arrays broadcast against each other)."""
         pwm, volt = np.broadcast_arrays(np.asarray(pwm_us, dtype=float), np.asarray(voltage_v, dtype=float))
         flat_p, flat_v = pwm.ravel(), volt.ravel()
-        # each published voltage's curve at every PWM (V interps of N samples: cheap), then
-        # the two bracketing ones blended
-        at = np.stack([np.interp(flat_p, self.pwm_us, row) for row in self.force_n])
-        lo, w = self._weights(flat_v)
-        idx = np.arange(flat_p.size)
-        out = (1.0 - w) * at[lo, idx] + w * at[lo + 1, idx]
+        # the two published curves bracketing each sample's voltage, blended; a log's voltage
+        # mostly stays in one bracket, so only the brackets present are evaluated
+        lo, w = weights if weights is not None and weights[0].size == flat_p.size else self._weights(flat_v)
+        out = np.empty(flat_p.size)
+        for k in np.unique(lo) if lo.size and lo.min() != lo.max() else lo[:1]:
+            sel = lo == k if lo.min() != lo.max() else slice(None)
+            p, wk = flat_p[sel], w[sel]
+            out[sel] = ((1.0 - wk) * np.interp(p, self.pwm_us, self.force_n[k])
+                        + wk * np.interp(p, self.pwm_us, self.force_n[k + 1]))
         out[~np.isfinite(flat_p)] = np.nan
         return out.reshape(pwm.shape)
 
