@@ -173,7 +173,9 @@ def _field(raw: RawLog, ref: FieldRef, used) -> tuple[np.ndarray, np.ndarray, Ra
         return None
     a = a.astype(float, copy=False)
     ok = np.isfinite(a) & np.isfinite(table.t)
-    if ref.invalid:
+    if len(ref.invalid) == 1:
+        ok &= a != ref.invalid[0]
+    elif ref.invalid:
         ok &= ~np.isin(a, np.asarray(ref.invalid, dtype=float))
     t, v = (table.t, a * ref.scale) if ok.all() else (table.t[ok], a[ok] * ref.scale)
     used.setdefault(table.name, set()).add(ref.field)
@@ -586,7 +588,7 @@ def _plausibility(signals, pwm_series, frame, pwm_min, pwm_max, depth_meta) -> d
 
 
 #: the plausibility checks are statistics over the log: at most this many samples each
-MAX_CHECK_SAMPLES = 20_000
+MAX_CHECK_SAMPLES = 5_000
 
 
 def _common(pwm_series, motors, max_rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:

@@ -27,7 +27,7 @@ from ..errors import ConfigError
 NEUTRAL_PWM_US = 1500.0
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class VoltageCurve:
     name: str
     description: str
@@ -67,10 +67,19 @@ class VoltageCurve:
         for k in np.unique(lo) if lo.size and lo.min() != lo.max() else lo[:1]:
             sel = lo == k if lo.min() != lo.max() else slice(None)
             p, wk = flat_p[sel], w[sel]
-            out[sel] = ((1.0 - wk) * np.interp(p, self.pwm_us, self.force_n[k])
-                        + wk * np.interp(p, self.pwm_us, self.force_n[k + 1]))
+            out[sel] = ((1.0 - wk) * self._at(p, k) + wk * self._at(p, k + 1))
         out[~np.isfinite(flat_p)] = np.nan
         return out.reshape(pwm.shape)
+
+    def _at(self, pwm: np.ndarray, k: int) -> np.ndarray:
+        """Curve ``k`` at ``pwm``: logged PWMs are whole microseconds, so a table per µs
+        (built once) replaces the interpolation; other values are interpolated."""
+        table = _per_us(self, k)
+        if pwm.size and pwm.min() >= 0 and pwm.max() < table.size:  # False with any NaN
+            i = pwm.astype(np.int64)
+            if np.array_equal(i, pwm):
+                return table[i]
+        return np.interp(pwm, self.pwm_us, self.force_n[k])
 
     def row(self, voltage_v: float) -> np.ndarray:
         lo, w = self._weights(np.asarray([voltage_v], dtype=float))
@@ -100,6 +109,12 @@ class VoltageCurve:
             res[dn] = np.interp(-f[dn], *_strict(-neg_f, self.pwm_us[rev][::-1]))
             out[sel] = res
         return out
+
+
+@functools.lru_cache(maxsize=64)
+def _per_us(curve: VoltageCurve, k: int) -> np.ndarray:
+    """Curve ``k`` at every whole µs from 0 to 2999 (same values as the interpolation)."""
+    return np.interp(np.arange(3000, dtype=float), curve.pwm_us, curve.force_n[k])
 
 
 def _strict(f: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
