@@ -145,24 +145,35 @@ def assemble(
     positions: dict[int, np.ndarray] = {}
     if t0 is None:
         t0 = float(grid[0])
-    columns: dict[str, np.ndarray] = {"t_s": grid - t0}
+    kinds = {"t_s": "f"}
+    for name, _, v in cleaned:
+        kinds[name] = "O" if name in STRING_COLUMNS or v.dtype.kind in "OUS" else "f"
+    # keep declaration order for declared columns; family members (thrust_m1_n...) in
+    # name order, then extensions
+    ordered = [c for c in COLUMN_BY_NAME if c in kinds]
+    ordered += sorted((c for c in kinds if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
+    ordered += [c for c in kinds if c not in COLUMN_BY_NAME]
+    # every float column in one block, filled in place: pandas would otherwise copy the
+    # columns into such a block (a frame with per-motor columns is mostly this block)
+    floats = [c for c in ordered if kinds[c] == "f"]
+    row = {c: i for i, c in enumerate(floats)}
+    block = np.full((len(floats), grid.size), np.nan)
+    block[row["t_s"]] = grid - t0
+    texts: dict[str, np.ndarray] = {}
     for name, t, v in cleaned:
         idx = positions.get(id(t))
         if idx is None:
             idx = positions[id(t)] = np.searchsorted(grid, t)
-        if name in STRING_COLUMNS or v.dtype.kind in "OUS":
+        if kinds[name] == "O":
             out = np.full(grid.size, None, dtype=object)
             out[idx] = v
+            texts[name] = out
         else:
-            out = np.full(grid.size, np.nan)
-            out[idx] = v.astype(float)
-        columns[name] = out
-    # keep declaration order for declared columns; family members (thrust_m1_n...) in
-    # name order, then extensions (ordered before the DataFrame is built: no copy)
-    ordered = [c for c in COLUMN_BY_NAME if c in columns]
-    ordered += sorted((c for c in columns if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
-    ordered += [c for c in columns if c not in COLUMN_BY_NAME]
-    data = pd.DataFrame({c: columns[c] for c in ordered})
+            block[row[name], idx] = v
+    data = pd.DataFrame(block.T, columns=floats, copy=False)
+    for name in ordered:
+        if name in texts:
+            data.insert(ordered.index(name), name, texts[name])
     # the grid may start before t0 if a caller gave a later t0; drop negative times (counted)
     before = data["t_s"].to_numpy() < 0
     if before.any():

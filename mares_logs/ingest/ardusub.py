@@ -128,8 +128,8 @@ class ParamLog:
         """The value in force at each time; before the first record, the first value (a
         parameter logged after start held before: PARM dumps / GCS downloads come late)."""
         h = self.history.get(name)
-        if h is None:
-            return np.full(t.shape, float(default))
+        if h is None:  # a read-only view: no per-sample array for a constant
+            return np.broadcast_to(np.float64(default), t.shape)
         ts, vs = h
         i = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 1)
         return vs[i]
@@ -297,7 +297,7 @@ def apply_ardusub(raw: RawLog, src: ArdusubSources, signals: list[Signal], event
         d = params.at(name, t, float(dflt["direction"]))
         got_v = volt_at.get(id(t))
         if got_v is None or got_v[0].shape != t.shape:
-            v = (np.full(t.shape, curve.nominal_voltage_v) if volt_t is None
+            v = (np.broadcast_to(np.float64(curve.nominal_voltage_v), t.shape) if volt_t is None
                  else np.interp(t, volt_t, volt_v))
             got_v = volt_at[id(t)] = (v, curve.weights(v))
         f = d * curve.force(pwm, got_v[0], weights=got_v[1])
