@@ -217,11 +217,13 @@ def test_bad_derivative_name_and_old_format_are_named(tmp_path):
 def test_thrust_curve_voltage_interpolation():
     vp = load_vehicle("bluerov2_heavy")
     c = vp.thruster_curve("m5")
-    assert c.force(1900, 12.0) == pytest.approx(36.38)
-    assert c.force(1900, 16.0) == pytest.approx(51.49)
-    assert c.force(1900, 14.0) == pytest.approx((36.38 + 51.49) / 2)
+    # published T200 points (docs/bluerov2.md §3): 3.71 kgf at 12 V, 5.25 kgf at 16 V, -4.07 kgf reverse
+    assert c.force(1900, 12.0) == pytest.approx(3.71 * 9.80665)
+    assert c.force(1900, 16.0) == pytest.approx(5.25 * 9.80665)
+    lo, hi = c.force(1700, 12.0), c.force(1700, 16.0)
+    assert lo < c.force(1700, 14.4) < hi
     assert c.force(1500, 14.0) == 0.0
-    assert c.force(1100, 16.0) == pytest.approx(-39.91)
+    assert c.force(1100, 16.0) == pytest.approx(-4.07 * 9.80665)
     for v in (12.0, 14.8, 16.0):
         f = np.array([-20.0, -3.0, 2.0, 30.0])
         np.testing.assert_allclose(c.force(c.pwm(f, v), v), f, atol=1e-9)

@@ -35,6 +35,13 @@ class Signal:
     provenance: Provenance | None = None
 
 
+def _natural(name: str) -> list:
+    """thrust_m2_n before thrust_m10_n."""
+    import re
+
+    return [int(p) if p.isdigit() else p for p in re.split(r"(\d+)", name)]
+
+
 @dataclass
 class TimeReport:
     """What :func:`assemble` changed in one signal's timing."""
@@ -110,6 +117,7 @@ def assemble(
     report = AssemblyReport()
     provenance: dict[str, Provenance] = dict(meta.provenance) if meta else {}
     seen: set[str] = set()
+    rates: dict[int, float | None] = {}  # per distinct time array (columns of one table share it)
     for sig in signals:
         if sig.column in seen:
             raise ConfigError(f"two sources map to column '{sig.column}'")
@@ -118,33 +126,54 @@ def assemble(
         report.per_column[sig.column] = rep
         cleaned.append((sig.column, t, v))
         if sig.provenance is not None:
-            rate = None
-            if t.size > 1:
-                dt = float(np.median(np.diff(t)))
-                rate = round(1.0 / dt, 3) if dt > 0 else None
+            rate = rates.get(id(t), False)
+            if rate is False:
+                rate = None
+                if t.size > 1:
+                    dt = float(np.median(np.diff(t)))
+                    rate = round(1.0 / dt, 3) if dt > 0 else None
+                rates[id(t)] = rate
             p = sig.provenance
             provenance[sig.column] = Provenance(p.source, p.field, rate, p.transform)
-    times: Sequence[np.ndarray] = [t for _, t, _ in cleaned if t.size]
+    # signals of one table share their time array (e.g. 16 per-motor columns): each
+    # distinct array once, for the grid and for the sample positions in it
+    distinct = {id(t): t for _, t, _ in cleaned if t.size}
+    times: Sequence[np.ndarray] = list(distinct.values())
     if not times:
         raise InputError("no samples to build a frame from")
     grid = np.unique(np.concatenate(times))
+    positions: dict[int, np.ndarray] = {}
     if t0 is None:
         t0 = float(grid[0])
-    columns: dict[str, np.ndarray] = {"t_s": grid - t0}
+    kinds = {"t_s": "f"}
+    for name, _, v in cleaned:
+        kinds[name] = "O" if name in STRING_COLUMNS or v.dtype.kind in "OUS" else "f"
+    # keep declaration order for declared columns; family members (thrust_m1_n...) in
+    # name order, then extensions
+    ordered = [c for c in COLUMN_BY_NAME if c in kinds]
+    ordered += sorted((c for c in kinds if c in COLUMN_BY_NAME and c not in ordered), key=_natural)
+    ordered += [c for c in kinds if c not in COLUMN_BY_NAME]
+    # every float column in one block, filled in place: pandas would otherwise copy the
+    # columns into such a block (a frame with per-motor columns is mostly this block)
+    floats = [c for c in ordered if kinds[c] == "f"]
+    row = {c: i for i, c in enumerate(floats)}
+    block = np.full((len(floats), grid.size), np.nan)
+    block[row["t_s"]] = grid - t0
+    texts: dict[str, np.ndarray] = {}
     for name, t, v in cleaned:
-        idx = np.searchsorted(grid, t)
-        if name in STRING_COLUMNS or v.dtype.kind in "OUS":
+        idx = positions.get(id(t))
+        if idx is None:
+            idx = positions[id(t)] = np.searchsorted(grid, t)
+        if kinds[name] == "O":
             out = np.full(grid.size, None, dtype=object)
             out[idx] = v
+            texts[name] = out
         else:
-            out = np.full(grid.size, np.nan)
-            out[idx] = v.astype(float)
-        columns[name] = out
-    data = pd.DataFrame(columns)
-    # keep declaration order for declared columns, extensions after
-    ordered = [c for c in COLUMN_BY_NAME if c in data.columns]
-    ordered += [c for c in data.columns if c not in COLUMN_BY_NAME]
-    data = data[ordered]
+            block[row[name], idx] = v
+    data = pd.DataFrame(block.T, columns=floats, copy=False)
+    for name in ordered:
+        if name in texts:
+            data.insert(ordered.index(name), name, texts[name])
     # the grid may start before t0 if a caller gave a later t0; drop negative times (counted)
     before = data["t_s"].to_numpy() < 0
     if before.any():

@@ -215,23 +215,32 @@ class ThrustCurve:
             raise ValueError("thrust_curve: voltage_v must increase")
         for row in self.force_n:
             f = np.asarray(row, dtype=float)
-            if f.size != p.size or not np.all(np.isfinite(f)) or np.any(np.diff(f) < 0):
-                raise ValueError("thrust_curve: each force_n row needs one finite value per pwm_us, "
-                                 "not decreasing")
+            # bench data wobble by a few grams between neighbouring points: a curve must rise
+            # overall and never fall by more than 2 % of its span (the inverse uses its rising envelope)
+            if f.size != p.size or not np.all(np.isfinite(f)) or not f[-1] > f[0] \
+                    or np.any(np.diff(f) < -0.02 * (f[-1] - f[0])):
+                raise ValueError("thrust_curve: each force_n row needs one finite value per pwm_us, rising "
+                                 "(dips of at most 2 % of the span)")
 
     @classmethod
     def from_table(cls, t: dict[str, Any], where: str) -> ThrustCurve:
         try:
             pwm = tuple(float(v) for v in t["pwm_us"])
-            f = t["force_n"]
+            if "thrust_kgf" in t:  # shipped bench data keep the published unit (thrust_curves/*.toml)
+                k = float(t.get("kgf_to_n", 9.80665))
+                f = [[v * k for v in row] for row in t["thrust_kgf"]]
+            else:
+                f = t["force_n"]
             volts = tuple(float(v) for v in t.get("voltage_v", ()))
             rows = tuple(tuple(float(v) for v in r) for r in f) if f and isinstance(f[0], list) \
                 else (tuple(float(v) for v in f),)
-            unknown = set(t) - {"pwm_us", "force_n", "voltage_v", "nominal_voltage_v", "source"}
+            unknown = set(t) - {"pwm_us", "force_n", "voltage_v", "nominal_voltage_v", "source", "name",
+                                "description", "force_unit", "kgf_to_n", "thrust_kgf"}
             if unknown:
                 raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}")
             nom = t.get("nominal_voltage_v")
-            return cls(pwm, rows, volts, float(nom) if nom is not None else None, str(t.get("source", "")))
+            return cls(pwm, rows, volts, float(nom) if nom is not None else None,
+                       str(t.get("source", t.get("description", ""))))
         except (KeyError, TypeError, ValueError) as exc:
             raise ConfigError(f"{where}: {exc}") from None
 
@@ -257,7 +266,7 @@ class ThrustCurve:
 
     def pwm(self, force_n, voltage_v: float | None = None) -> np.ndarray:
         """Inverse curve: PWM [µs] for force [N]; zero force maps to the centre of the dead band."""
-        p, f = np.asarray(self.pwm_us, dtype=float), self._row(voltage_v)
+        p, f = np.asarray(self.pwm_us, dtype=float), np.maximum.accumulate(self._row(voltage_v))
         force_n = np.asarray(force_n, dtype=float)
         zero = np.flatnonzero(f == 0)
         neutral = float(p[zero].mean()) if zero.size else float(np.interp(0.0, f, p))
