@@ -14,7 +14,7 @@ mean (frames, motor factors, mode names, ERR codes, defaults) is in
   MOT_PWM_MIN/MAX, BARO2_GND_PRESS. Every default assumed in place of a missing
   parameter is listed.
 * ``thrust_m<n>_n`` = MOT_n_DIRECTION · T200(PWM_n, battery voltage), + along motor n's
-  vehicle-file direction (contract-vehicle.md); ``thrust_m<n>_raw`` = PWM_n [µs].
+  vehicle-file direction (docs/vehicle-file.md); ``thrust_m<n>_raw`` = PWM_n [µs].
 * Depth: ArduSub's own depth, or pressure referenced so that it agrees with ArduSub's
   own depth (a log that starts underwater keeps ArduSub's stored surface reference;
   nothing assumes the log starts at the surface unless nothing else exists, and then
@@ -374,13 +374,10 @@ def _motor_outputs(raw, msrc: MotorSource, params: ParamLog, frame, dflt, assume
 
 def _vehicle_choice(fc, frame, vehicle_given: str, assumed: list[str]) -> dict[str, Any]:
     name = frame["vehicle"] if frame else None
-    try:  # the lead's vehicle package decides once it has the table (contract-vehicle.md)
-        from ..vehicle import vehicle_for_frame_config  # type: ignore[attr-defined]
+    if fc is not None:  # the vehicle package owns the FRAME_CONFIG -> shipped vehicle table
+        from ..vehicle.params import vehicle_for_frame_config
 
-        if fc is not None:
-            name = vehicle_for_frame_config(int(fc)) or name
-    except ImportError:
-        pass
+        name = vehicle_for_frame_config(int(fc)) or name
     if fc is not None:
         why = f"FRAME_CONFIG = {int(fc)}" + (f" ({frame['name']})" if frame else " (unknown frame)")
     elif frame is not None:

@@ -9,7 +9,7 @@
 
 The physical force along the thruster's vehicle-file ``direction`` is
 
-    f_n = D_n · curve(PWM_n)                         (contract-vehicle.md)
+    f_n = D_n · curve(PWM_n)                         (docs/vehicle-file.md)
 
 where D_n is the direction the motor's wiring/propeller REALLY needs (``direction_true``)
 and ``curve`` the thruster's PWM → N bench curve (+ for PWM > 1500). On a correctly

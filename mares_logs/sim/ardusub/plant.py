@@ -2,7 +2,7 @@
 one compiled RK4 step per control step (:func:`mares_logs.vehicle._kernels6.plant_rk4`, the
 same kernel the MARES plant runs).
 
-State s = [η, ν, f_1..f_N] (contract-vehicle.md: η = [x, y, z, φ, θ, ψ] NED, ν = [u, v, w,
+State s = [η, ν, f_1..f_N] (docs/vehicle-file.md: η = [x, y, z, φ, θ, ψ] NED, ν = [u, v, w,
 p, q, r] FRD; f_i the force thruster i really produces along its ``direction``, behind a
 first-order lag ḟ_i = (f_cmd,i − f_i)/τ_i). Effective force f_eff,i = a_i f_i + b_i
 (sim/faults.py), held over the step with f_cmd. Waves: heave force and pitch moment
