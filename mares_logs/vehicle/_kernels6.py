@@ -4,6 +4,13 @@ microseconds. Every user of the dynamics (simulator plant, EKF, diagnosis fit) c
 tests/test_vehicle_model6.py checks them against the reference and the Jacobian against
 finite differences.
 
+The kernels called in inner loops (:func:`coriolis`, :func:`generalized_force`,
+:func:`kinematics`, :func:`reduced_derivative_ws` and helpers) allocate nothing and are
+compiled with ``_nrt=False`` (no reference counting of their array arguments): with it a
+reduced-model derivative costs ~6× less (measured 850 → 140 ns for MARES), which is what
+the diagnosis fit's window simulator, millions of derivatives per log, needs. A kernel that
+must allocate cannot be compiled so; it calls these.
+
 Packed model ``P`` (built by :func:`pack`), a tuple:
     0 rb      (16,) m, x_G, y_G, z_G, x_B, y_B, z_B, W, B, I_O (9, row-major)
     1 M_A     (6, 6) added mass
@@ -43,12 +50,12 @@ def pack_reduced(red) -> tuple:
             np.ascontiguousarray(red.others, dtype=np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def coriolis(nu, P, out):
     """out = C(ν)ν (C_RB, plus C_A when flagged)."""
     rb = P[0]
@@ -71,16 +78,21 @@ def coriolis(nu, P, out):
     out[4] = m * k1 - j1
     out[5] = m * k2 - j2
     if P[2][0] != 0.0:
+        # [a₁; a₂] = M_A ν, in scalars: an array allocated here (even in a branch not taken)
+        # makes every call pay reference counting, ~15× the cost of the rest of the function
         MA = P[1]
-        a = np.zeros(6)
-        for i in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc += MA[i, j] * nu[j]
-            a[i] = acc
-        d0, d1, d2 = _cross(a[0], a[1], a[2], p, q, r)
-        e0, e1, e2 = _cross(a[0], a[1], a[2], u, v, w)
-        f0, f1, f2 = _cross(a[3], a[4], a[5], p, q, r)
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(6):
+            nj = nu[j]
+            a0 += MA[0, j] * nj
+            a1 += MA[1, j] * nj
+            a2 += MA[2, j] * nj
+            a3 += MA[3, j] * nj
+            a4 += MA[4, j] * nj
+            a5 += MA[5, j] * nj
+        d0, d1, d2 = _cross(a0, a1, a2, p, q, r)
+        e0, e1, e2 = _cross(a0, a1, a2, u, v, w)
+        f0, f1, f2 = _cross(a3, a4, a5, p, q, r)
         out[0] -= d0
         out[1] -= d1
         out[2] -= d2
@@ -89,7 +101,7 @@ def coriolis(nu, P, out):
         out[5] -= e2 + f2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def generalized_force(eta, nu, f_eff, tau_ext, bscale, P, out):
     """out = τ = −C(ν)ν − D(ν)ν − g(η) + B f_eff + τ_ext (buoyancy × bscale)."""
     coriolis(nu, P, out)
@@ -126,7 +138,7 @@ def generalized_force(eta, nu, f_eff, tau_ext, bscale, P, out):
                 out[i] += Bm[i, j] * fj
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kinematics(eta, nu, out):
     """out = η̇ = J(η) ν (6,)."""
     sph, cph = math.sin(eta[3]), math.cos(eta[3])
@@ -228,7 +240,7 @@ NO_WAVES = np.zeros((0, 5))
 
 
 # --- reduced model ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _expand(x, inp, R, eta, nu):
     S, pose = R[0], R[1]
     for i in range(6):
@@ -241,20 +253,38 @@ def _expand(x, inp, R, eta, nu):
         nu[S[i]] = x[npz + i]
 
 
+#: length of the ``work`` array of :func:`reduced_derivative_ws`
+REDUCED_WORK = 36
+
+
 @njit(cache=True)
 def reduced_derivative(x, f_eff, bias, inp, inp_dot, P, R, out):
     """out[:n] = ẋ of the reduced model, x = [pose ; ν_S] (n = p + k):
     pose rows of J(η)ν and ν̇_S = M_SS⁻¹ (τ_S + bias − M_S,in ν̇_in)."""
+    reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, np.empty(REDUCED_WORK), out)
+
+
+@njit(cache=True, _nrt=False)
+def reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, work, out):
+    """:func:`reduced_derivative` with its scratch arrays in ``work`` (≥ REDUCED_WORK floats),
+    for inner loops (an integrator): allocating them on every call costs more than the
+    equations."""
     S, pose, Mi, Msi, oth = R[0], R[1], R[2], R[3], R[4]
-    buf = np.zeros(36)  # one allocation, sliced (views cost nothing): this runs 4× per EKF step
-    eta, nu, tau, zero, kin, ts = buf[0:6], buf[6:12], buf[12:18], buf[18:24], buf[24:30], buf[30:36]
+    eta = work[0:6]
+    nu = work[6:12]
     _expand(x, inp, R, eta, nu)
+    tau = work[12:18]
+    zero = work[18:24]
+    for i in range(6):
+        zero[i] = 0.0
     generalized_force(eta, nu, f_eff, zero, 1.0, P, tau)
+    kin = work[24:30]
     kinematics(eta, nu, kin)
     npz = pose.shape[0]
     k = S.shape[0]
     for i in range(npz):
         out[i] = kin[pose[i]]
+    ts = work[30:36]
     for i in range(k):
         acc = tau[S[i]] + bias[i]
         for j in range(oth.shape[0]):
