@@ -37,8 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..estimation.ekf import pack_model
-from ..vehicle import VehicleParams, VerticalModel
+from ..vehicle import VehicleParams
 from . import _sim_kernels as S
 from .corrections import SPECS, corrected_vehicle, nominal_values
 from .fit_data import CHANNELS, FitData
@@ -151,7 +150,7 @@ class WindowProblem:
         d = self.data
         vals = self.values(theta[: len(self.free)])
         vp = corrected_vehicle(self.vp, vals)
-        c = pack_model(VerticalModel.from_params(vp), vp.sensors.depth_x_m)
+        model = S.window_model(vp)
         fs, fb = d.fcmd_stern, d.fcmd_bow
         lag_s, lag_b = d.f_lag_stern, d.f_lag_bow
         if self.step is not None:
@@ -162,7 +161,7 @@ class WindowProblem:
                 fb, lag_b = fb * factor, lag_b * factor
         lag0 = np.column_stack([lag_s[d.k0], lag_b[d.k0]])
         ok = S.simulate_windows(
-            c,
+            model,
             np.ascontiguousarray(x0),
             np.ascontiguousarray(lag0),
             d.k0,
