@@ -432,3 +432,94 @@ def input_matrix(P, R) -> np.ndarray:
     """M_SS⁻¹ B_S (k × N): ∂ν̇_S/∂f_eff."""
     S, Mi = R[0], R[2]
     return Mi @ P[5][S, :]
+
+
+# --- windows of the reduced model (diagnosis fit) ----------------------------------------------
+@njit(cache=True)
+def reduced_rk4_windows(P, R, i_s, i_b, n_thr, xs, x0, lag0, k0, nsteps, offset, fcs, fcb, u, udot, dt, tau, out):
+    """Many short simulations of the heave + pitch reduction R (x = [z, θ, w, q], surge speed
+    u and its rate u̇ as inputs) with two thrusters (slots i_s, i_b of the N = n_thr thruster
+    vector; the others 0 N) behind a first-order lag τ, inputs held over each step, one RK4
+    step per grid step. Window w starts from x0[w] and forces lag0[w] at grid index k0[w] and
+    takes nsteps[w] steps; out[offset[w] + j] = [z − xs sin θ, θ, q] at its grid point j.
+    Returns False if a state became non-finite (that window continues from 0). The
+    diagnosis fit's simulator (mares_logs.analysis._sim_kernels); here, next to the equations
+    it integrates, so that numba's cache (invalidated per source file) recompiles it when they
+    change."""
+    # RK4 on s = [x ; f_stern, f_bow], x = [z, θ, w, q]: ẋ from the 6-DOF kernel with the lagged
+    # forces at the stern/bow slots of f_eff, ḟ = (f_cmd − f)/τ (held f = f_cmd when τ = 0)
+    ok = True
+    x = np.empty(4)
+    xt = np.empty(4)
+    k1 = np.empty(4)
+    k2 = np.empty(4)
+    k3 = np.empty(4)
+    k4 = np.empty(4)
+    f_eff = np.zeros(n_thr)  # thrusters other than stern/bow: 0 N
+    bias = np.zeros(2)  # no bias terms
+    inp = np.zeros(12)  # [η, ν]: only u (ν[0]) is an input; z, θ, w, q come from the state
+    inp_dot = np.zeros(6)  # ν̇: only u̇
+    work = np.empty(REDUCED_WORK)
+    lag = tau > 0.0
+    h = 0.5 * dt
+    for wi in range(x0.shape[0]):
+        for i in range(4):
+            x[i] = x0[wi, i]
+        fs = lag0[wi, 0]
+        fb = lag0[wi, 1]
+        o = offset[wi]
+        out[o, 0] = x[0] - xs * math.sin(x[1])
+        out[o, 1] = x[1]
+        out[o, 2] = x[3]
+        for j in range(nsteps[wi]):
+            k = k0[wi] + j
+            cs, cb = fcs[k], fcb[k]
+            inp[6] = u[k]
+            inp_dot[0] = udot[k]
+            if not lag:
+                fs = cs
+                fb = cb
+            # stage 1
+            f_eff[i_s] = fs
+            f_eff[i_b] = fb
+            reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, work, k1)
+            ds1 = (cs - fs) / tau if lag else 0.0
+            db1 = (cb - fb) / tau if lag else 0.0
+            # stage 2
+            for i in range(4):
+                xt[i] = x[i] + h * k1[i]
+            f_eff[i_s] = fs + h * ds1
+            f_eff[i_b] = fb + h * db1
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k2)
+            ds2 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db2 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            # stage 3
+            for i in range(4):
+                xt[i] = x[i] + h * k2[i]
+            f_eff[i_s] = fs + h * ds2
+            f_eff[i_b] = fb + h * db2
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k3)
+            ds3 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db3 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            # stage 4
+            for i in range(4):
+                xt[i] = x[i] + dt * k3[i]
+            f_eff[i_s] = fs + dt * ds3
+            f_eff[i_b] = fb + dt * db3
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k4)
+            ds4 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db4 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            for i in range(4):
+                x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            fs = fs + dt / 6.0 * (ds1 + 2.0 * ds2 + 2.0 * ds3 + ds4)
+            fb = fb + dt / 6.0 * (db1 + 2.0 * db2 + 2.0 * db3 + db4)
+            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and abs(x[2]) < 1e3 and abs(x[3]) < 1e3):
+                ok = False
+                x[0] = 0.0
+                x[1] = 0.0
+                x[2] = 0.0
+                x[3] = 0.0
+            out[o + j + 1, 0] = x[0] - xs * math.sin(x[1])
+            out[o + j + 1, 1] = x[1]
+            out[o + j + 1, 2] = x[3]
+    return ok
