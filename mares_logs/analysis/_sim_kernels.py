@@ -1,124 +1,77 @@
 """Compiled simulation of the vertical-plane model over many short windows (numba).
 
-The model is the reduced one of the EKF (docs/method.md; paper eq. 3 and 13), without γ, with
-the thruster lag as two extra states (as the simulator's plant has them):
+The model is the one 6-DOF model of the vehicle file (:mod:`mares_logs.vehicle.model`),
+reduced to heave + pitch (state x = [z, θ, w, q]; the paper's eq. 3 and 13), evaluated by
+the compiled kernel :func:`mares_logs.vehicle._kernels6.reduced_derivative` (its work-array
+form ``reduced_derivative_ws``), from the same kernels as the simulator's plant, so the
+equations are not written here. Inputs of the reduced
+model: the surge speed u (held, ν_in) and its rate u̇ (ν̇_in, entering through
+− M_S,in ν̇_in: the m z_G entry of M puts − m z_G u̇ in the pitch row, 0.02 N·m for
+0.03 m/s² on MARES, enough to bias pitch-damping estimates); no γ, no bias terms.
 
-    ż = −u sin θ + w cos θ,   θ̇ = q                                    (eq. 13)
-    [ẇ, q̇] = M_wq⁻¹ [r_w, r_q]                                        (heave/pitch rows of eq. 3)
-    ḟ_i = (f_cmd,i − f_i) / τ   (τ = 0: f_i = f_cmd,i)
+The stern and bow thruster forces are behind a first-order lag, as the simulator's plant has
+them, two extra states: ḟ_i = (f_cmd,i − f_i) / τ (τ = 0: f_i = f_cmd,i). They are placed at
+the stern/bow positions of the vehicle's thruster list; the other thrusters get 0 N (the fit
+has only the vertical pair's commands).
 
-The surge speed u is an input; its rate u̇ enters the pitch row through the m z_G entry of
-M (M ν̇ has m z_G u̇ in the pitch row), so r_q carries − m z_G u̇: a surge acceleration of
-0.03 m/s² is 0.02 N·m on the default vehicle, enough to bias pitch-damping estimates.
+The packed model comes from a (possibly corrected) :class:`~mares_logs.vehicle.VehicleParams`
+through :func:`window_model`, so every correction of the diagnosis (a change of the vehicle
+file, :mod:`.corrections`) enters exactly as the EKF and the simulator read it. Inputs f_cmd
+and u are held over each step (zero-order hold, as they are logged); one classical RK4 step
+per grid step. Outputs per grid point: the depth reading z − x_s sin θ, θ and q.
 
-r_w, r_q as in ``mares_logs.estimation._kernels.deriv`` (same constant layout ``C_LAYOUT``,
-packed by :func:`mares_logs.estimation.ekf.pack_model`, so the vehicle file's gains, damping
-and lever arm enter exactly as the EKF reads them). Inputs f_cmd and u are held over each
-step (zero-order hold, as they are logged); one classical RK4 step per grid step.
-Outputs per grid point: the depth reading z − x_s sin θ, θ and q.
+The integrator itself is :func:`mares_logs.vehicle._kernels6.reduced_rk4_windows`, in the same
+file as the equations: numba invalidates a cached function only when its own source file
+changes, so a kernel here calling them would keep running a stale copy after they change.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
+from ..vehicle import VehicleParams
+from ..vehicle import _kernels6 as K6
+from ..vehicle.model import ReducedModel, SixDofModel
 
-@njit(cache=True)
-def _deriv(x, fcs, fcb, u, udot, tau, c, out):
-    th, w, q = x[1], x[2], x[3]
-    fs, fb = x[4], x[5]
-    st, ct = math.sin(th), math.cos(th)
-    m, zg, xg = c[0], c[1], c[2]
-    aw, aq = abs(w), abs(q)
-    rw = (
-        m * u * q
-        + m * zg * q * q
-        + c[6] * w
-        + c[7] * w * aw
-        + c[8] * q * aq
-        + c[9] * u * w
-        + c[10] * u * q
-        + c[3] * ct
-        + c[20] * fs
-        + c[21] * fb
-    )
-    rq = (
-        -m * (zg * w + xg * u) * q
-        + c[11] * q
-        + c[12] * q * aq
-        + c[13] * w * aw
-        + c[14] * u * w
-        + c[15] * u * q
-        - (c[4] * st + c[5] * ct)
-        + c[22] * fs
-        + c[23] * fb
-        - m * zg * udot
-    )
-    out[0] = -u * st + w * ct
-    out[1] = q
-    out[2] = c[16] * rw + c[17] * rq
-    out[3] = c[18] * rw + c[19] * rq
-    if tau > 0.0:
-        out[4] = (fcs - fs) / tau
-        out[5] = (fcb - fb) / tau
-    else:
-        out[4] = 0.0
-        out[5] = 0.0
+#: the modelled DOFs of the window fit (x = [z, θ, w, q])
+DOFS = ("heave", "pitch")
 
 
-@njit(cache=True)
-def simulate_windows(c, x0, lag0, k0, nsteps, offset, fcs, fcb, u, udot, dt, tau, out):
-    """Integrate every window w from x0[w] = [z, θ, w, q] and thruster forces lag0[w] at grid
-    index k0[w] over nsteps[w] steps; write [reading, θ, q] at each grid point to
-    out[offset[w] + j] (j = 0 … nsteps[w]). Returns False if a state became non-finite."""
-    ok = True
-    x = np.empty(6)
-    xt = np.empty(6)
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    xs = c[24]
-    for wi in range(x0.shape[0]):
-        for i in range(4):
-            x[i] = x0[wi, i]
-        x[4] = lag0[wi, 0]
-        x[5] = lag0[wi, 1]
-        o = offset[wi]
-        out[o, 0] = x[0] - xs * math.sin(x[1])
-        out[o, 1] = x[1]
-        out[o, 2] = x[3]
-        for j in range(nsteps[wi]):
-            k = k0[wi] + j
-            a, b, uu, ud = fcs[k], fcb[k], u[k], udot[k]
-            if tau <= 0.0:
-                x[4] = a
-                x[5] = b
-            _deriv(x, a, b, uu, ud, tau, c, k1)
-            for i in range(6):
-                xt[i] = x[i] + 0.5 * dt * k1[i]
-            _deriv(xt, a, b, uu, ud, tau, c, k2)
-            for i in range(6):
-                xt[i] = x[i] + 0.5 * dt * k2[i]
-            _deriv(xt, a, b, uu, ud, tau, c, k3)
-            for i in range(6):
-                xt[i] = x[i] + dt * k3[i]
-            _deriv(xt, a, b, uu, ud, tau, c, k4)
-            for i in range(6):
-                x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and abs(x[2]) < 1e3 and abs(x[3]) < 1e3):
-                ok = False
-                x[0] = 0.0
-                x[1] = 0.0
-                x[2] = 0.0
-                x[3] = 0.0
-            out[o + j + 1, 0] = x[0] - xs * math.sin(x[1])
-            out[o + j + 1, 1] = x[1]
-            out[o + j + 1, 2] = x[3]
-    return ok
+@dataclass(frozen=True)
+class WindowModel:
+    """What :func:`simulate_windows` needs of a vehicle file: the packed 6-DOF model ``P`` and
+    its heave/pitch reduction ``R`` (:mod:`mares_logs.vehicle._kernels6`), where the stern and
+    bow forces go in the thruster vector, and the depth sensor's lever arm x_s."""
+
+    P: tuple
+    R: tuple
+    i_stern: int
+    i_bow: int
+    n_thrusters: int
+    x_s: float
+
+
+def window_model(vp: VehicleParams) -> WindowModel:
+    """The :class:`WindowModel` of ``vp`` (raises if it has no stern/bow vertical pair)."""
+    vp.vertical_pair  # noqa: B018 -- a clear error when there is no stern/bow pair
+    six = SixDofModel.from_params(vp)
+    red = ReducedModel.from_model(six, DOFS)
+    names = vp.thruster_names
+    return WindowModel(K6.pack(six), K6.pack_reduced(red), names.index("stern"), names.index("bow"),
+                       len(names), float(vp.sensors.depth_x_m))
+
+
+def simulate_windows(model: WindowModel, x0, lag0, k0, nsteps, offset, fcs, fcb, u, udot, dt, tau, out) -> bool:
+    """Integrate every window w from x0[w] = [z, θ, w, q] and thruster forces lag0[w] =
+    [f_stern, f_bow] at grid index k0[w] over nsteps[w] steps; write [reading, θ, q] at each
+    grid point to out[offset[w] + j] (j = 0 … nsteps[w]). Returns False if a state became
+    non-finite (that window continues from 0)."""
+    return K6.reduced_rk4_windows(model.P, model.R, model.i_stern, model.i_bow, model.n_thrusters, model.x_s,
+                                  x0, lag0, k0, nsteps, offset, fcs, fcb, u, udot, float(dt), float(tau), out)
 
 
 @njit(cache=True)
