@@ -57,6 +57,10 @@ class EkfConfig:
     depth_lever_arm_m: float | None = None
     thruster_lag: bool = True
     max_step_s: float = 0.05
+    # N-thruster filter (ekf_n): measured roll/pitch/yaw of DOFs the vehicle file does not model
+    # enter the model as held inputs (a BlueROV2 does not model pitch but its depth rate and
+    # restoring forces depend on it); false = those angles are 0, the paper's vertical plane
+    measured_angle_inputs: bool = field(default=True, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         require_non_negative(self, ["q_z_m2_s", "q_theta_rad2_s", "q_w_m2_s3", "q_q_rad2_s3", "q_gamma_1_s",
