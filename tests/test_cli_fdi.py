@@ -72,14 +72,14 @@ def test_shipped_samples(repo, capsys, name, thruster):
         assert [e["thruster"] for e in out["events"]] == [thruster]
 
 
-def test_real_bluerov_log_is_refused_in_one_line_until_fdi_reads_per_motor_forces(real_logs, capsys):
-    # since issue 12 a BlueROV2 Heavy log gives thrust_m1_n..thrust_m8_n (its own motor
-    # directions), not the MARES bow/stern pair: the two-thruster EKF refuses it clearly
-    # (input error, exit 2) instead of reading a summed pair; the lead generalises the EKF next
-    assert main(["fdi", str(real_logs / "ardusub-sea-guided.BIN"), "--json"]) == 2
-    err = capsys.readouterr().err
-    assert "ardusub-sea-guided.BIN" in err and "thrust_stern_n" in err and "thrust_m5_n" in err
-    assert err.count("\n") == 1
+def test_real_bluerov_log_is_judged_with_its_own_vehicle_and_motors(real_logs, capsys):
+    # a BlueROV2 Heavy log (FRAME_CONFIG absent, 8 driven motors) is judged with the Heavy
+    # vehicle file and one γ per motor, never with the MARES bow/stern pair; its mixer check
+    # finds motors whose PWM contradicts the assumed MOT_n_DIRECTION, so no FAULT
+    assert main(["fdi", str(real_logs / "ardusub-sea-guided.BIN"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["vehicle"].startswith("BlueROV2 Heavy") and out["thrusters"] == [f"m{i}" for i in range(1, 9)]
+    assert not out["verdict"].startswith("FAULT"), out["verdict"]
 
 
 def test_samples_fit_the_model(repo, capsys):

@@ -15,9 +15,10 @@ ORDER = 20
 
 def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
-        "fdi", help="detect and identify a vertical-thruster fault in a log",
+        "fdi", help="detect and identify a thruster fault in a log",
         description="Replay the log through the EKF with loss-of-effectiveness factors γ_s, γ_b "
-                    "(docs/method.md, paper section III), compute the fault measure δ (eq. 12) and decide: "
+                    "(docs/method.md, paper section III; for vehicles without a stern/bow pair, one γ per "
+                    "thruster of the vehicle file), compute the fault measure δ (eq. 12) and decide: "
                     "which thruster failed, when, how sure. Stretches where a thruster was idle or "
                     "signals were missing are reported as undecidable. Prints a summary (verdict first, "
                     "then filter consistency and the configuration hash); --trace writes every filter "
@@ -25,7 +26,9 @@ def register(sub) -> argparse.ArgumentParser:
     )
     p.add_argument("log", metavar="LOG", help="a vehicle log (MCAP, .tlog, .bin) or a saved frame (.parquet)")
     p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
+    p.add_argument("--vehicle", metavar="FILE|NAME",
+                   help="vehicle TOML or shipped name (mares, bluerov2, bluerov2_heavy); default: the vehicle the "
+                        "log names (ArduSub FRAME_CONFIG), else MARES")
     p.add_argument("--trace", metavar="OUT.parquet", help="write the full EKF trace here")
     p.add_argument("--mode", choices=["threshold", "integrated"], help="decision mode (default: from config)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
@@ -50,16 +53,38 @@ def _load(path: str):
     return load_frame(p)
 
 
+def _suggested_vehicle(frame) -> str | None:
+    """The shipped vehicle the log itself names (ArduSub FRAME_CONFIG), else None (MARES)."""
+    v = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle") or {}
+    return v.get("name") or None
+
+
+def _run_any_layout(args, frame, vp, acfg) -> int:
+    """Vehicles without the paper's stern/bow pair: one γ per thruster (estimation.fdi_n)."""
+    from mares_logs.estimation.fdi_n import format_summary_n, run_fdi_n
+
+    if args.trace:
+        raise InputError(f"{args.log}: --trace is not available yet for the {vp.name} (N-thruster) filter")
+    res = run_fdi_n(frame, vp, acfg, mode=args.mode)
+    if args.json:
+        print_json(res.to_dict())
+    else:
+        print(format_summary_n(res))
+    return 0
+
+
 def run(args) -> int:
     from mares_logs.estimation import load_analysis_config
     from mares_logs.estimation.fdi import format_summary, run_fdi
     from mares_logs.vehicle import load_vehicle
 
     acfg = load_analysis_config(args.config)
-    vp = load_vehicle(args.vehicle)
     frame = _load(args.log)
     if not frame.meta.source_path:
         frame = frame.with_meta(source_path=str(args.log))
+    vp = load_vehicle(args.vehicle or _suggested_vehicle(frame))
+    if not (vp.has_vertical_pair and frame.has("thrust_stern_n") and frame.has("thrust_bow_n")):
+        return _run_any_layout(args, frame, vp, acfg)
     bar = None
     progress = None
     if want_progress(args):

@@ -1,0 +1,144 @@
+"""The fault-detection stage for any thruster layout: frame -> N-thruster EKF trace ->
+detection -> verdict (issue 13). MARES logs with stern/bow columns keep the paper's stage
+(:mod:`.fdi`); vehicles without that pair (BlueROV2, Heavy, any vehicle file) use this one.
+
+A FAULT verdict must explain the data (issue 13, item 4); otherwise MODEL MISMATCH with its
+reason:
+- the innovations are inconsistent over the decidable log (mean NIS/dof > ``max_nis_ratio``);
+- after the event, the other thrusters' γ are not healthy: their median |γ| exceeds
+  ``max_healthy_gamma`` (a single fault leaves the others near 0; a model that does not
+  describe the vehicle moves all of them);
+- the identified thruster would have to push harder than modelled (its whole 95 % interval
+  of γ below ``min_fault_gamma``: a fault only removes thrust);
+- the ingest's own plausibility checks flagged motors whose direction contradicts the log's
+  MOT_n_DIRECTION (then γ of those motors is not evidence).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from .. import config as _config
+from ..vehicle import VehicleParams
+from .config import AnalysisConfig
+from .detector_n import DetectionN, detect_n
+from .ekf_n import TraceN, replay_n
+
+#: median |γ| of the not-identified thrusters above this after an event: the single-fault
+#: hypothesis does not explain the data (measured over the event's evidence: see the README's
+#: "FDI for any thruster layout" table)
+MAX_HEALTHY_GAMMA = 0.5
+
+
+@dataclass
+class FdiResultN:
+    trace: TraceN
+    detection: DetectionN
+    config: AnalysisConfig
+    config_hash: str
+    nis_ratio: float  # mean NIS/dof over the decidable steps
+    mismatch_reasons: list[str]
+    vehicle_name: str
+
+    @property
+    def model_mismatch(self) -> bool:
+        return bool(self.mismatch_reasons)
+
+    def verdict(self) -> str:
+        ev = self.detection.events
+        if self.model_mismatch:
+            return ("MODEL MISMATCH: " + "; ".join(self.mismatch_reasons)
+                    + "; γ and δ are not evidence of a thruster fault"
+                    + (f" ({len(ev)} event(s) below, unconfirmed)" if ev else ""))
+        if ev:
+            parts = []
+            for e in ev:
+                who = e.thruster if len(e.ambiguity) < 2 else " or ".join(e.ambiguity) + " (ambiguous)"
+                parts.append(f"FAULT on {who}: onset ≈ t={e.onset_s:.1f} s, detected t={e.detected_s:.2f} s, "
+                             f"γ_{e.thruster} = {e.gamma:.2f} [{e.gamma_ci95[0]:.2f}, {e.gamma_ci95[1]:.2f}] (95%) "
+                             f"at t={e.identified_s:.1f} s, δ peak {e.peak_delta:.1f} at t={e.peak_s:.1f} s")
+            return "; ".join(parts)
+        frac = self.detection.undecidable_fraction()
+        if frac >= 0.999:
+            return "UNDECIDABLE: no stretch of the log could be judged (" + "; ".join(
+                self.detection.undecidable_reasons) + ")"
+        if frac > 0:
+            return f"no fault detected where decidable ({100 * (1 - frac):.0f}% of the log)"
+        return "no fault detected"
+
+    def to_dict(self) -> dict:
+        tr = self.trace
+        g = tr.gamma[self.detection.decidable] if self.detection.decidable.any() else tr.gamma
+        return {
+            "source": tr.source, "verdict": self.verdict(), "vehicle": self.vehicle_name,
+            "model_mismatch": self.model_mismatch, "mismatch_reasons": self.mismatch_reasons,
+            **self.detection.to_dict(),
+            "events": [asdict(e) for e in self.detection.events],
+            "gamma_median_decidable": dict(zip(tr.thrusters, np.median(g, axis=0).round(4).tolist())),
+            "nis_ratio": self.nis_ratio, "measurements": list(tr.meas_names), "warnings": tr.warnings,
+            "duration_s": float(tr.t[-1] - tr.t[0]), "config_hash": self.config_hash,
+        }
+
+
+def _direction_flags(frame) -> list[str]:
+    plaus = (frame.meta.extra or {}).get("ardusub", {}).get("plausibility", {})
+    out = []
+    for m in plaus.get("mixer", []) or []:
+        if m.get("suspect_motors"):
+            out.append(f"the ingest's mixer check: {m.get('result', '')}")
+    return out
+
+
+def run_fdi_n(frame, vehicle: VehicleParams, acfg: AnalysisConfig, *, mode: str | None = None) -> FdiResultN:
+    """Replay the N-thruster EKF over ``frame`` and judge it (module docstring)."""
+    if mode is not None:
+        acfg = replace(acfg, detector=replace(acfg.detector, mode=mode))
+    tr = replay_n(frame, vehicle, acfg.ekf)
+    det = detect_n(tr, acfg.detector)
+    dec = det.decidable
+    nis = float(np.nansum(tr.nis[dec]) / max(1, tr.nis_dof[dec].sum())) if dec.any() else float("nan")
+    reasons: list[str] = []
+    lim = acfg.detector.max_nis_ratio
+    if np.isfinite(nis) and nis > lim:
+        reasons.append(f"mean NIS/dof = {nis:.1f} over the decidable log (limit {lim:g}): the vehicle file "
+                       "does not describe this vehicle or its signals")
+    thr = acfg.detector.delta_threshold
+    for e in det.events:
+        # the other thrusters' γ over the event's evidence (decidable, δ above threshold), each
+        # while it was commanded: one step can catch a transient, the event's median cannot
+        ev = dec & (det.delta > thr) & (tr.t >= e.detected_s) & (tr.t <= e.end_s)
+        meds = [float(np.median(tr.gamma[ev & det.active[:, j], j])) for j, n in enumerate(tr.thrusters)
+                if n not in e.ambiguity and (ev & det.active[:, j]).any()]
+        if meds:
+            med = float(np.median(np.abs(meds)))
+            if med > MAX_HEALTHY_GAMMA:
+                reasons.append(f"during the event at t={e.detected_s:.1f} s the other thrusters' median |γ| is "
+                               f"{med:.2f} (healthy band {MAX_HEALTHY_GAMMA:g}): no single fault explains the data")
+        if e.gamma_ci95[1] < acfg.detector.min_fault_gamma:
+            reasons.append(f"the event at t={e.detected_s:.1f} s needs {e.thruster} to push harder than modelled "
+                           f"(γ = {e.gamma:.2f})")
+    if det.events:  # the log's own PWMs contradict its motor directions: those γ are not evidence
+        reasons += _direction_flags(frame)
+    h = _config.config_hash({"analysis": _config.to_dict(replace(acfg, source="")), "ekf": tr.config_hash})
+    return FdiResultN(tr, det, acfg, h, nis, reasons, vehicle.name)
+
+
+def format_summary_n(res: FdiResultN) -> str:
+    tr, det = res.trace, res.detection
+    lines = [res.verdict(), f"vehicle: {res.vehicle_name}; thrusters monitored: {', '.join(tr.thrusters)}; "
+             f"measurements: {', '.join(tr.meas_names)}"]
+    for e in det.events:
+        if e.ambiguity_reason:
+            lines.append(f"  ambiguity: {e.ambiguity_reason}")
+    g = tr.gamma[det.decidable] if det.decidable.any() else tr.gamma
+    lines.append("γ median over decidable time: " + ", ".join(f"{n} {v:+.2f}" for n, v in
+                                                            zip(tr.thrusters, np.median(g, axis=0))))
+    lines.append(f"filter consistency: mean NIS/dof {res.nis_ratio:.2f}; decidable "
+                 f"{100 * (1 - det.undecidable_fraction()):.0f}% of {tr.t[-1] - tr.t[0]:.0f} s"
+                 + (f" (undecidable: {'; '.join(det.undecidable_reasons)})" if det.undecidable_reasons else ""))
+    for w in tr.warnings:
+        lines.append(f"warning: {w}")
+    lines.append(f"config hash: {res.config_hash}")
+    return "\n".join(lines)
