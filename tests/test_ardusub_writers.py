@@ -106,14 +106,11 @@ def test_truth_mcap_holds_faults_directions_and_forces(written):
 
 
 def _ingest_or_skip(path, vehicle):
+    """The project's own ArduSub ingest (issue 12); a failure is a failure, not a skip."""
     from mares_logs.ingest.api import open_log
 
-    try:
-        frame = open_log(path, vehicle=vehicle).frame
-    except Exception as exc:  # noqa: BLE001 - any failure before the ingest branch lands
-        pytest.skip(f"ingest of ArduSub logs not available yet: {exc}")
-    if "thrust_m1_n" not in frame.data.columns:
-        pytest.skip("thrust_m1_n is not a frame column yet (issue 12 ingest not merged)")
+    frame = open_log(path, vehicle=vehicle).frame
+    assert "thrust_m1_n" in frame.data.columns
     return frame
 
 
@@ -126,8 +123,7 @@ def _ingested_minus_truth(frame, res, i):
 
 @pytest.mark.parametrize("fmt", ["tlog", "bin"])
 def test_project_ingest_gives_per_motor_forces_equal_to_the_commands(written, fmt):
-    """Needs the ArduSub ingest of issue 12 (frame columns thrust_m1_n ...); skips until it is
-    merged. Checked on a local trial merge of ardusub-ingest (be5336a): max difference 1 mN."""
+    """The ArduSub ingest of issue 12 (frame columns thrust_m1_n ...) gives back the commands."""
     res, paths = written
     frame = _ingest_or_skip(paths[fmt], res.vehicle)
     for i in range(res.frame_spec.n_motors):
@@ -190,3 +186,34 @@ def test_sample_cli_writes_rov_logs_and_a_user_mission_file_is_recognised(tmp_pa
         "rov2_submerged_start.bin", "rov2_submerged_start.tlog", "rov2_submerged_start.truth.mcap"]
     assert main(["sample", "heavy_healthy", "-o", str(tmp_path / "x"), "--formats", "mcap"]) == 2
     assert "unknown format" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fmt", ["tlog", "bin"])
+def test_submerged_start_is_ingested_to_the_truth(tmp_path, fmt):
+    """A log that starts at 12 m: the ingest takes the pressure reference from ArduSub's own
+    depth, so the frame's depth is the true sensor depth (plus the stored reference's own
+    error, which ArduSub's depth has too), not depth minus its first sample."""
+    m = replace(load_rov_mission(builtin_rov_missions()["rov2_submerged_start"]), duration_s=20.0)
+    res = simulate_rov(m)
+    frame = _ingest_or_skip(write_rov_logs(res, tmp_path, formats=(fmt,))[fmt], res.vehicle)
+    d = frame.data
+    ok = d["depth_m"].notna().to_numpy()
+    t, z = d["t_s"].to_numpy()[ok], d["depth_m"].to_numpy()[ok]
+    a = m.ardusub
+    offset = (a.surface_pressure_pa - a.ground_pressure_pa) / 9800.0  # ArduSub's stored-reference error
+    truth = np.interp(t, res.truth["t_s"], res.truth["sensor_depth_m"])
+    assert z[0] > 11.0
+    assert np.median(np.abs(z - (truth * 9.81 / 9.8 + offset))) < 0.1
+
+
+def test_low_battery_forces_follow_the_logged_voltage(tmp_path):
+    """Battery sagging under load: per-motor forces from the T200 curve at the logged voltage
+    equal the simulated ones within what 10 Hz voltage samples allow."""
+    m = replace(load_rov_mission(builtin_rov_missions()["heavy_low_battery"]), duration_s=60.0)
+    res = simulate_rov(m)
+    frame = _ingest_or_skip(write_rov_logs(res, tmp_path, formats=("bin",))["bin"], res.vehicle)
+    volts = frame.meta.extra["ardusub"]["thrust_curve"]
+    assert volts  # the curve and voltage used are recorded
+    for i in range(res.frame_spec.n_motors):
+        f_log, f_sim = _ingested_minus_truth(frame, res, i)
+        assert np.median(np.abs(f_log - f_sim)) < 0.05 and np.abs(f_log - f_sim).max() < 1.0, res.motor_names[i]
