@@ -91,3 +91,14 @@ def test_fdi_cli_picks_the_vehicle_the_log_names(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["vehicle"].startswith("BlueROV2 Heavy") and out["verdict"].startswith("FAULT on m7")
     assert out["thrusters"] == [f"m{i}" for i in range(1, 9)]
+
+
+def test_fdi_trace_of_the_n_thruster_filter(tmp_path, capsys):
+    import pandas as pd
+    from mares_analyze.main import main
+
+    out = tmp_path / "trace.parquet"
+    assert main(["fdi", str(SAMPLES / "rov2_healthy.bin"), "--trace", str(out)]) == 0
+    df = pd.read_parquet(out)
+    assert {"gamma_m5", "var_gamma_m6", "P_gamma_m5_m6", "innov_depth_m", "f_m1_cmd_n", "nis"} <= set(df.columns)
+    assert "trace:" in capsys.readouterr().out

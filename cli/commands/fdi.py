@@ -63,13 +63,15 @@ def _run_any_layout(args, frame, vp, acfg) -> int:
     """Vehicles without the paper's stern/bow pair: one γ per thruster (estimation.fdi_n)."""
     from mares_logs.estimation.fdi_n import format_summary_n, run_fdi_n
 
-    if args.trace:
-        raise InputError(f"{args.log}: --trace is not available yet for the {vp.name} (N-thruster) filter")
     res = run_fdi_n(frame, vp, acfg, mode=args.mode)
+    if args.trace:
+        res.trace.save(args.trace)
     if args.json:
-        print_json(res.to_dict())
+        print_json({**res.to_dict(), "trace_path": args.trace})
     else:
         print(format_summary_n(res))
+        if args.trace:
+            print(f"trace: {args.trace} ({res.trace.t.size} steps)")
     return 0
 
 

@@ -24,6 +24,7 @@ wrapped), pitch rate, heave speed (DVL). Multi-rate: each update uses what that 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -79,6 +80,46 @@ class TraceN:
 
     def command(self, name: str) -> np.ndarray:
         return self.f_cmd_n[:, self.all_thrusters.index(name)]
+
+    def to_frame(self):
+        """Flat table: t_s, states, var_<state>, P_gamma_<i>_<j> (i < j), innov_<meas>,
+        innov_var_<meas>, nis, nis_dof, f_<thruster>_cmd_n."""
+        import pandas as pd
+
+        cols: dict[str, np.ndarray] = {"t_s": self.t}
+        for i, n in enumerate(self.state_names):
+            cols[n] = self.x[:, i]
+        for i, n in enumerate(self.state_names):
+            cols[f"var_{n}"] = self.p_diag[:, i]
+        for a in range(len(self.thrusters)):
+            for b in range(a + 1, len(self.thrusters)):
+                cols[f"P_gamma_{self.thrusters[a]}_{self.thrusters[b]}"] = self.p_gamma[:, a, b]
+        for i, n in enumerate(self.meas_names):
+            cols[f"innov_{n}"] = self.innovation[:, i]
+            cols[f"innov_var_{n}"] = self.innovation_var[:, i]
+        cols["nis"] = self.nis
+        cols["nis_dof"] = self.nis_dof.astype("int16")
+        for i, n in enumerate(self.all_thrusters):
+            cols[f"f_{n}_cmd_n"] = self.f_cmd_n[:, i]
+        return pd.DataFrame(cols)
+
+    def save(self, path) -> Path:
+        """Write the trace as Parquet (names, configuration and warnings in the metadata)."""
+        import json
+
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        table = pa.Table.from_pandas(self.to_frame(), preserve_index=False)
+        info = {"kind": "n-thruster", "state_names": list(self.state_names), "thrusters": list(self.thrusters),
+                "all_thrusters": list(self.all_thrusters), "meas_names": list(self.meas_names),
+                "config": self.config, "config_hash": self.config_hash, "source": self.source,
+                "warnings": self.warnings}
+        meta = {**(table.schema.metadata or {}), b"mares_logs.trace": json.dumps(info, default=str).encode()}
+        pq.write_table(table.replace_schema_metadata(meta), path, compression="zstd")
+        return path
 
 
 class GeneralEKF:
