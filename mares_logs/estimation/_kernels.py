@@ -37,19 +37,30 @@ def _forces(x, fs, fb, c, f_eff, bias):
     bias[1] = x[7] if n > 6 else 0.0
 
 
+WORK = K6.REDUCED_WORK + 64
+
+
 @njit(cache=True)
-def deriv(x, fs, fb, u, c, out):
+def deriv(x, fs, fb, u, c, out, work=None):
     """ṡ for the augmented state (eq. 5): the vehicle's 6-DOF model reduced to heave + pitch
     (kinematics eq. 13, heave/pitch rows of eq. 3; mares_logs.vehicle._kernels6) with effective
-    forces (1 − γ_i) f_i and additive biases; γ̇ = ḃ = 0 (random walks)."""
+    forces (1 − γ_i) f_i and additive biases; γ̇ = ḃ = 0 (random walks). ``work``: scratch
+    (≥ WORK + N_thrusters floats) so an integrator allocates once, not four times per step."""
     n = x.shape[0]
-    buf = np.zeros(c[2][2] + 20)
-    f_eff, bias, inp, zero = buf[20:], buf[0:2], buf[2:14], buf[14:20]
+    N = c[2][2]
+    if work is None:
+        work = np.empty(WORK + N)
+    rw = K6.REDUCED_WORK
+    bias, inp, zero, f_eff = work[rw:rw + 2], work[rw + 2:rw + 14], work[rw + 14:rw + 20], work[rw + 20:rw + 20 + N]
+    for i in range(12):
+        inp[i] = 0.0
+    for i in range(6):
+        zero[i] = 0.0
     _forces(x, fs, fb, c, f_eff, bias)
     inp[6] = u
     for i in range(n):
         out[i] = 0.0
-    K6.reduced_derivative(x[:4], f_eff, bias, inp, zero, c[0], c[1], out)
+    K6.reduced_derivative_ws(x[:4], f_eff, bias, inp, zero, c[0], c[1], work, out)
 
 
 @njit(cache=True)
@@ -99,16 +110,17 @@ def propagate(x, cs, cb, fs0, fb0, tau, u, dt, c, out):
     fs_a, fb_a = lagged(cs, fs0, tau, 0.0), lagged(cb, fb0, tau, 0.0)
     fs_m, fb_m = lagged(cs, fs0, tau, 0.5 * dt), lagged(cb, fb0, tau, 0.5 * dt)
     fs_e, fb_e = lagged(cs, fs0, tau, dt), lagged(cb, fb0, tau, dt)
-    deriv(x, fs_a, fb_a, u, c, k1)
+    work = np.empty(WORK + c[2][2])
+    deriv(x, fs_a, fb_a, u, c, k1, work)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k1[i]
-    deriv(tmp, fs_m, fb_m, u, c, k2)
+    deriv(tmp, fs_m, fb_m, u, c, k2, work)
     for i in range(n):
         tmp[i] = x[i] + 0.5 * dt * k2[i]
-    deriv(tmp, fs_m, fb_m, u, c, k3)
+    deriv(tmp, fs_m, fb_m, u, c, k3, work)
     for i in range(n):
         tmp[i] = x[i] + dt * k3[i]
-    deriv(tmp, fs_e, fb_e, u, c, k4)
+    deriv(tmp, fs_e, fb_e, u, c, k4, work)
     for i in range(n):
         out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
