@@ -102,3 +102,14 @@ def test_fdi_trace_of_the_n_thruster_filter(tmp_path, capsys):
     df = pd.read_parquet(out)
     assert {"gamma_m5", "var_gamma_m6", "P_gamma_m5_m6", "innov_depth_m", "f_m1_cmd_n", "nis"} <= set(df.columns)
     assert "trace:" in capsys.readouterr().out
+
+
+def test_report_shows_the_same_n_thruster_verdict_as_fdi(tmp_path, capsys):
+    from mares_analyze.main import main
+
+    log = str(SAMPLES / "heavy_dead_m7.bin")
+    assert main(["fdi", log]) == 0
+    fdi_line = capsys.readouterr().out.splitlines()[0]
+    out = tmp_path / "r.html"
+    assert main(["report", log, "-o", str(out)]) == 0
+    assert fdi_line.startswith("FAULT on m7") and fdi_line.split(" (95%)")[0] in out.read_text(encoding="utf-8")

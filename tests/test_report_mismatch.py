@@ -51,18 +51,17 @@ def fleet(real_logs, tmp_path_factory):
     return out, by_name
 
 
-def test_real_bluerov_log_is_not_analysed_not_fault(fleet):
-    """Since issue 12 the ArduSub presets give per-motor forces (thrust_m1_n..), not the
-    MARES bow/stern pair: the FDI stage refuses the log (until it reads any thruster
-    layout) and the report says so instead of showing a fault. The model-mismatch
-    verdict this test checked before comes back with the generalised EKF."""
+def test_real_bluerov_log_is_a_model_mismatch_not_fault(fleet):
+    """The ArduSub sea log is judged with the Heavy's vehicle file and one γ per motor
+    (issue 13): every γ near 1 and PWMs that contradict the assumed MOT_n_DIRECTION give
+    MODEL MISMATCH with its reasons, never a fault."""
     out, by = fleet
     s = by[SEA]["summary"]
-    assert s["status"] == "not_analysed", s
+    assert s["status"] == "model_mismatch", s
     assert s.get("faulty_thrusters", []) == []
-    assert "not run" in s["headline"].lower()  # no fault headline
+    assert s["headline"].startswith("MODEL MISMATCH")
     html = (out / by[SEA]["report"]).read_text()
-    assert "thrust_stern_n" in html and "thrust_m5_n" in html  # why: what it needs, what it has
+    assert "mixer check" in html and "m1, m2, m3, m4, m5, m6, m7, m8" in html
 
 
 def test_sample_log_with_a_real_fault_still_reads_fault(fleet):
@@ -82,8 +81,8 @@ def test_fleet_index_shows_both_verdicts(fleet):
     rows = {Path(e["log"]).name: re.search(rf"<tr class='st-(\w+)'><td><a href='{re.escape(e['report'])}'>"
                                            r".*?</tr>", index, re.S) for e in by.values()}
     sea, bow = rows[SEA], rows[SAMPLE.name]
-    # the ArduSub log gives per-motor forces since issue 12: not analysed (no MARES pair)
-    assert sea and sea.group(1) == "not_analysed"
+    # the ArduSub log is judged per motor with the Heavy's file: a model mismatch, not a fault
+    assert sea and sea.group(1) == "model_mismatch"
     assert "FAULT" not in sea.group(0) and "<td>—</td>" in sea.group(0)  # no faulty thruster named
     assert bow and bow.group(1) == "fault"
     assert "data-sort='fault'><b>FAULT</b>" in bow.group(0) and "<td>bow</td>" in bow.group(0)

@@ -82,6 +82,9 @@ class ReportInputs:
     trace: Any = None
     detection: Any = None
     fdi: Any = None
+    #: the N-thruster stage's result (``FdiResultN`` of :func:`mares_logs.estimation.fdi_n.run_fdi_n`)
+    #: for vehicles without the paper's stern/bow pair; its verdict is the report's
+    fdi_n: Any = None
     analysis_skipped: str = ""
     comparison: Any = None
     diagnosis: Any = None

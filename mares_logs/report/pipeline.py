@@ -82,12 +82,21 @@ def analyze_log(path: str | Path, *, vehicle: str | Path | None = None, analysis
     vp = load_vehicle(vehicle)
     cfg = load_analysis_config(analysis)
     settings = load_report_settings(report_settings)
-    frame, ingest_report = _ingest(path, mapping, vp, progress)
-    fdi = None
+    # no --vehicle: the ingest says which vehicle the log names (ArduSub FRAME_CONFIG)
+    frame, ingest_report = _ingest(path, mapping, vp if vehicle is not None else None, progress)
+    suggested = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle", {}).get("name")
+    if vehicle is None and suggested:
+        vp = load_vehicle(suggested)
+    fdi = fdi_n = None
     skipped = ""
     try:
-        check_channels(frame)
-        fdi = run_fdi(frame, vp, cfg)
+        if not (vp.has_vertical_pair and frame.has("thrust_stern_n") and frame.has("thrust_bow_n")):
+            from ..estimation.fdi_n import run_fdi_n
+
+            fdi_n = run_fdi_n(frame, vp, cfg)
+        else:
+            check_channels(frame)
+            fdi = run_fdi(frame, vp, cfg)
     except MissingChannelError as exc:
         skipped = f"not enough channels for fault detection: {_without_path(exc, path)}"
     except AnalysisError as exc:
@@ -115,6 +124,6 @@ def analyze_log(path: str | Path, *, vehicle: str | Path | None = None, analysis
     prov = RunProvenance.for_log(
         path, config_hash=_config.config_hash(effective), vehicle_hash=_config.config_hash(vp),
         created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S"), command=command)
-    return ReportInputs(frame=frame, ingest_report=ingest_report, fdi=fdi,
+    return ReportInputs(frame=frame, ingest_report=ingest_report, fdi=fdi, fdi_n=fdi_n,
                         analysis_skipped=skipped, comparison=comparison, diagnosis=diagnosis, skipped=later,
                         config=effective, provenance=prov, settings=settings)

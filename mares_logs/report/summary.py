@@ -201,9 +201,36 @@ def verdict(det: DetectionView | None, skipped_reason: str = "", *,
     return Verdict("no_fault", "No thruster fault detected", lines, **common)
 
 
+def verdict_n(res: Any) -> Verdict:
+    """The verdict of the N-thruster stage (``FdiResultN``), as the report shows it: the stage's
+    own verdict line, its reasons and ambiguity sets, γ per thruster over the decidable time."""
+    det, tr = res.detection, res.trace
+    frac = 1.0 - det.undecidable_fraction()
+    head = res.verdict()
+    status = ("model_mismatch" if res.model_mismatch else "fault" if det.events else
+              "undecidable" if frac < 1e-3 else "no_fault")
+    lines = [f"Judged with one γ per thruster ({', '.join(tr.thrusters)}) of {res.vehicle_name}; "
+             f"mean NIS/dof {res.nis_ratio:.2f}; {100 * frac:.0f}% of the dive decidable."]
+    lines += [f"Reason: {r}" for r in res.mismatch_reasons]
+    lines += [f"Ambiguity: {e.ambiguity_reason}" for e in det.events if e.ambiguity_reason]
+    g = tr.gamma[det.decidable] if det.decidable.any() else tr.gamma
+    lines.append("γ median over decidable time: " + ", ".join(
+        f"{n} {v:+.2f}" for n, v in zip(tr.thrusters, np.median(g, axis=0))))
+    lines.append("The report's γ/δ panels draw the two-thruster stage only; `mares-analyze fdi LOG --json` "
+                 "or `--trace` give every thruster's γ.")
+    peak = float(np.nanmax(det.delta)) if np.isfinite(det.delta).any() else float("nan")
+    thr = sorted({e.thruster for e in det.events}) if status == "fault" else []
+    # the events stay in the headline and lines: the event table and panels read the two-thruster
+    # event layout
+    return Verdict(status, head, lines, peak_delta=peak, threshold=res.config.detector.delta_threshold,
+                   decidable_fraction=frac, faulty_thrusters=thr)
+
+
 def inputs_verdict(inputs: Any) -> Verdict:
     """The verdict of a :class:`~mares_logs.report.inputs.ReportInputs`: the one the HTML report,
     the fleet index, ``--json`` and the rerun recording all show."""
+    if getattr(inputs, "fdi_n", None) is not None:
+        return verdict_n(inputs.fdi_n)
     det = detection_view(inputs.detection) if inputs.detection is not None else None
     v = verdict(det, inputs.analysis_skipped, min_decidable_fraction=inputs.settings.min_decidable_fraction,
                 model_fit=inputs.model_fit if det is not None else None)
