@@ -1,7 +1,7 @@
 """EKF speed: mares-logs' augmented EKF against filterpy's ExtendedKalmanFilter (issue 5, item 5).
 
 Both filters run the SAME model (the compiled propagation and transition functions of
-``mares_logs.estimation._kernels``: RK4 of eq. 5 and F = I + A dt + A² dt²/2) on the SAME
+``mares_logs.estimation._kernels_n``: RK4 of eq. 5 and F = I + A dt + A² dt²/2) on the SAME
 simulated log with the same Q, R, P0 and multi-rate partial updates, in the same process.
 What differs is the filter machinery: filterpy's numpy ``predict``/``update`` (Joseph form,
 ``inv(S)``) against our compiled per-step arithmetic. Printed:
@@ -25,7 +25,7 @@ import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from mares_logs.estimation import EkfConfig, run_ekf
-from mares_logs.estimation import _kernels as K
+from mares_logs.estimation import _kernels_n as KN
 from mares_logs.estimation.ekf import MEASUREMENTS, AugmentedEKF
 from mares_logs.estimation.replay import _held
 from mares_logs.sim import mission_from_dict, simulate
@@ -67,13 +67,16 @@ def run_filterpy(ekf0: AugmentedEKF, t, cs, cb, u, Y, k0, N):
     f.P = ekf0.P.copy()
     c, qc, tau, Rd = ekf0.c, ekf0.qc, ekf0.tau, ekf0.R
     lag = ekf0.lag.copy()
+    cmd = np.zeros(ekf0.n_thr)
+    inp = np.zeros(12)
+    work = np.empty(KN.WORK + ekf0.n_thr)
     F = np.empty((n, n))
     xn = np.empty(n)
     Hrow = np.empty(n)
     ctx = {}
 
     def predict_x(_u=0):
-        K.propagate(f.x.ravel(), ctx["cs"], ctx["cb"], lag[0], lag[1], tau, ctx["u"], ctx["dt"], c, xn)
+        KN.propagate(f.x.ravel(), cmd, lag, tau, inp, ctx["dt"], c, work, xn)
         f.x = xn.reshape(n, 1).copy()
 
     f.predict_x = predict_x
@@ -81,12 +84,12 @@ def run_filterpy(ekf0: AugmentedEKF, t, cs, cb, u, Y, k0, N):
     def hjac(x, idx):
         H = np.empty((len(idx), n))
         for r, i in enumerate(idx):
-            K.meas_row(x.ravel(), i, c, Hrow)
+            KN.meas_row(x.ravel(), inp, i, c, Hrow)
             H[r] = Hrow
         return H
 
     def hx(x, idx):
-        return np.array([[K.meas_row(x.ravel(), i, c, Hrow)] for i in idx])
+        return np.array([[KN.meas_row(x.ravel(), inp, i, c, Hrow)] for i in idx])
 
     X = np.empty((N, n))
     X[0] = f.x.ravel()
@@ -95,14 +98,14 @@ def run_filterpy(ekf0: AugmentedEKF, t, cs, cb, u, Y, k0, N):
         span = t[k] - t[k - 1]
         m = max(int(np.ceil(span / ekf0.max_step - 1e-9)), 1)
         dt = span / m
-        ctx.update(cs=cs[k - 1], cb=cb[k - 1], u=u[k - 1], dt=dt)
+        ctx.update(dt=dt)
+        cmd[ekf0.i_stern], cmd[ekf0.i_bow], inp[6] = cs[k - 1], cb[k - 1], u[k - 1]
         for _ in range(m):
-            K.transition(f.x.ravel(), ctx["cs"], ctx["cb"], lag[0], lag[1], tau, ctx["u"], dt, c, F)
+            KN.transition(f.x.ravel(), cmd, lag, tau, inp, dt, c, F)
             f.F = F
             f.Q = np.diag(qc * dt)
             f.predict()
-            lag[0] = K.lagged(ctx["cs"], lag[0], tau, dt)
-            lag[1] = K.lagged(ctx["cb"], lag[1], tau, dt)
+            KN.lagged(cmd, lag, tau, dt, lag)
         idx = [i for i in range(len(MEASUREMENTS)) if not np.isnan(Y[k, i])]
         if idx:
             f.update(Y[k, idx].reshape(-1, 1), hjac, hx, R=np.diag(Rd[idx]), args=(idx,), hx_args=(idx,))

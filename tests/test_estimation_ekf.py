@@ -85,8 +85,8 @@ def test_covariance_stays_spd_and_incremental_equals_offline(vehicle, healthy):
     df = s.frame.data
     k0 = int(tr.counts["rows_skipped_before_start"])
     ekf = AugmentedEKF(vehicle, load_analysis_config().ekf)
-    ekf.x, ekf.P, ekf.lag = tr.x[0].copy(), np.diag(tr.p_diag[0]), np.array(
-        [df["thrust_stern_n"].ffill()[k0], df["thrust_bow_n"].ffill()[k0]])
+    ekf.x, ekf.P = tr.x[0].copy(), np.diag(tr.p_diag[0])
+    ekf.lag = ekf.thruster_vector([df["thrust_stern_n"].ffill()[k0], df["thrust_bow_n"].ffill()[k0]])
     cs, cb = df["thrust_stern_n"].ffill().to_numpy(), df["thrust_bow_n"].ffill().to_numpy()
     u = df["surge_mps"].ffill().fillna(0).to_numpy()
     t = df["t_s"].to_numpy()

@@ -84,18 +84,19 @@ def _lagged(cmd, f0, tau, t, out):
 
 
 @njit(cache=True)
-def predict_step(x, P, cmd, lag, tau, inp, dt, c, qc, work):
-    """One prediction (eqs. 6–8): RK4 of :func:`deriv` with the lagged forces at each stage,
-    F = I + A dt + A² dt²/2 at the prior with the mid-step forces, P ← F P Fᵀ + diag(qc) dt."""
+def lagged(cmd, f0, tau, t, out):
+    """Thruster forces after t seconds of first-order lag under held commands (out)."""
+    _lagged(cmd, f0, tau, t, out)
+
+
+@njit(cache=True)
+def transition(x, cmd, lag, tau, inp, dt, c, F):
+    """F_k = ∂s_{k+1}/∂s_k ≈ I + A dt + A² dt²/2, A at the prior with the mid-step forces."""
     n = x.shape[0]
-    N = cmd.shape[0]
-    fa, fm, fe = np.empty(N), np.empty(N), np.empty(N)
-    _lagged(cmd, lag, tau, 0.0, fa)
+    fm = np.empty(cmd.shape[0])
     _lagged(cmd, lag, tau, 0.5 * dt, fm)
-    _lagged(cmd, lag, tau, dt, fe)
     A = np.empty((n, n))
     jacobian(x, fm, inp, c, A)
-    F = np.empty((n, n))
     for i in range(n):
         for j in range(n):
             acc = 0.0
@@ -103,6 +104,18 @@ def predict_step(x, P, cmd, lag, tau, inp, dt, c, qc, work):
                 acc += A[i, m] * A[m, j]
             F[i, j] = A[i, j] * dt + 0.5 * dt * dt * acc
         F[i, i] += 1.0
+
+
+@njit(cache=True)
+def propagate(x, cmd, lag, tau, inp, dt, c, work, out):
+    """RK4 of :func:`deriv` over dt with the held commands through the lag (forces at each
+    stage's time); ``lag`` holds the lag states at the start."""
+    n = x.shape[0]
+    N = cmd.shape[0]
+    fa, fm, fe = np.empty(N), np.empty(N), np.empty(N)
+    _lagged(cmd, lag, tau, 0.0, fa)
+    _lagged(cmd, lag, tau, 0.5 * dt, fm)
+    _lagged(cmd, lag, tau, dt, fe)
     k1, k2, k3, k4, tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     deriv(x, fa, inp, c, work, k1)
     for i in range(n):
@@ -115,7 +128,20 @@ def predict_step(x, P, cmd, lag, tau, inp, dt, c, qc, work):
         tmp[i] = x[i] + dt * k3[i]
     deriv(tmp, fe, inp, c, work, k4)
     for i in range(n):
-        x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        out[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def predict_step(x, P, cmd, lag, tau, inp, dt, c, qc, work):
+    """One prediction (eqs. 6–8) in place: x ← RK4 (:func:`propagate`), P ← F P Fᵀ + diag(qc) dt
+    (:func:`transition`), lag states advanced; P symmetrized."""
+    n = x.shape[0]
+    F = np.empty((n, n))
+    transition(x, cmd, lag, tau, inp, dt, c, F)
+    xn = np.empty(n)
+    propagate(x, cmd, lag, tau, inp, dt, c, work, xn)
+    for i in range(n):
+        x[i] = xn[i]
     FP = np.empty((n, n))
     for i in range(n):
         for j in range(n):
@@ -132,8 +158,7 @@ def predict_step(x, P, cmd, lag, tau, inp, dt, c, qc, work):
                 acc += qc[i] * dt
             P[i, j] = acc
             P[j, i] = acc
-    for i in range(N):
-        lag[i] = fe[i]
+    _lagged(cmd, lag, tau, dt, lag)
 
 
 @njit(cache=True)

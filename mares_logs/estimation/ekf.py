@@ -14,7 +14,11 @@ Prediction (eqs. 6–8), with the surge speed u an input (u̇ = 0):
     γ̇ = w_γ,  ḃ = w_b                                                  (random walks)
 
 with r the heave/pitch rows of −C(ν)ν − D(ν)ν − g(θ) and P_v the vertical-thruster block of
-the allocation P (both read from the :class:`~mares_logs.vehicle.VerticalModel` given). The
+the allocation P. This filter IS the N-thruster filter of :mod:`.ekf_n` on the paper's case:
+the vehicle's 6-DOF model (the one of the :class:`~mares_logs.vehicle.VerticalModel` given)
+reduced to heave + pitch, roll taken as 0, one γ for each of the stern and bow thrusters, the
+same compiled kernels (:mod:`._kernels_n`); tests/test_estimation_ekf_n.py holds states the
+former hand-written heave/pitch filter computed and checks they do not move. The
 state is propagated with RK4; F_k = I + A dt + A² dt²/2 with A = ∂ṡ/∂s at the prior;
 P ← F P Fᵀ + Q dt with Q the diagonal spectral densities of the config.
 
@@ -30,13 +34,14 @@ time and updates only with the measurements present there (partial H); nothing i
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..vehicle import VehicleParams, VerticalModel
-from . import _kernels as K
+from . import _kernels_n as KN
 from .config import EkfConfig
+from .ekf_n import GeneralEKF
 
 BASE_STATES = ("z_m", "theta_rad", "w_mps", "q_rad_s", "gamma_stern", "gamma_bow")
 BIAS_STATES = ("bias_heave_n", "bias_pitch_nm")
@@ -52,40 +57,6 @@ def state_names(cfg: EkfConfig) -> tuple[str, ...]:
 def lever_arm_m(cfg: EkfConfig, vp: VehicleParams) -> float:
     """Depth sensor position forward of the CB [m]: the config's, else the vehicle file's."""
     return float(cfg.depth_lever_arm_m if cfg.depth_lever_arm_m is not None else vp.sensors.depth_x_m)
-
-
-def pack_model(mdl: VerticalModel, x_s: float) -> tuple:
-    """The model as the kernels' tuple ``c``: the 6-DOF model and its heave + pitch reduction
-    packed for :mod:`mares_logs.vehicle._kernels6`, the thruster indices of stern and bow, the
-    depth-sensor lever arm x_s [m] and the constant input matrix M_SS⁻¹ B_S."""
-    from ..vehicle import _kernels6 as K6
-
-    P, R = K6.pack(mdl.six), K6.pack_reduced(mdl.reduced)
-    idx = np.array([mdl.order[2], mdl.order[3], len(mdl.params.thrusters)], dtype=np.int64)
-    return (P, R, idx, np.array([float(x_s)]), np.ascontiguousarray(K6.input_matrix(P, R)))
-
-
-def process_noise(cfg: EkfConfig) -> np.ndarray:
-    """Diagonal continuous-time spectral densities q (discrete Q = diag(q)·dt)."""
-    q = [cfg.q_z_m2_s, cfg.q_theta_rad2_s, cfg.q_w_m2_s3, cfg.q_q_rad2_s3, cfg.q_gamma_1_s, cfg.q_gamma_1_s]
-    if cfg.use_bias_states:
-        q += [cfg.q_bias_heave_n2_s, cfg.q_bias_pitch_n2m2_s]
-    return np.array(q, dtype=float)
-
-
-def measurement_noise(cfg: EkfConfig, vp: VehicleParams) -> np.ndarray:
-    """R diagonal for the 4 measurement slots; a config sigma of 0 means the vehicle file's."""
-    s = vp.sensors
-    sig = [cfg.depth_sigma_m or s.depth_sigma_m, cfg.pitch_sigma_rad or s.pitch_sigma_rad,
-           cfg.pitch_rate_sigma_rad_s or s.pitch_rate_sigma_rad_s, cfg.heave_sigma_mps]
-    return np.array(sig, dtype=float) ** 2
-
-
-def initial_covariance(cfg: EkfConfig) -> np.ndarray:
-    sd = [cfg.p0_z_m, cfg.p0_theta_rad, cfg.p0_w_mps, cfg.p0_q_rad_s, cfg.p0_gamma, cfg.p0_gamma]
-    if cfg.use_bias_states:
-        sd += [cfg.p0_bias_heave_n, cfg.p0_bias_pitch_nm]
-    return np.diag(np.array(sd, dtype=float) ** 2)
 
 
 @dataclass(frozen=True)
@@ -120,16 +91,37 @@ class AugmentedEKF:
         self.names = state_names(self.cfg)
         self.n = len(self.names)
         self.x_s = lever_arm_m(self.cfg, vehicle)
-        self.c = pack_model(self.model, self.x_s)
-        self.qc = process_noise(self.cfg)
-        self.R = measurement_noise(self.cfg, vehicle)
+        # the paper's filter is the N-thruster filter (ekf_n) on heave + pitch with roll taken
+        # as 0; the four measurement slots always exist (NaN = absent)
+        gcfg = replace(self.cfg, measured_angle_inputs=False, depth_lever_arm_m=self.x_s, use_heave=True)
+        self.general = g = GeneralEKF(vehicle, gcfg, six=self.model.six, dofs=("heave", "pitch"))
+        if g.thrusters != ("stern", "bow"):
+            raise ValueError(f"{vehicle.name}: the paper's filter needs exactly the stern and bow thrusters "
+                             f"acting on heave/pitch, has {list(g.thrusters)}")
+        slots = g.slots(MEASUREMENTS)
+        assert tuple(sl[0] for sl in slots) == MEASUREMENTS
+        self.c = g.pack(slots)
+        self.qc = g.process_noise()
+        self.R = np.array([sl[3] for sl in slots]) ** 2
+        self.P0 = g.initial_covariance()
+        self.tau = g.tau
+        self.i_stern, self.i_bow = vehicle.thruster_names.index("stern"), vehicle.thruster_names.index("bow")
+        self.n_thr = len(vehicle.thrusters)
         self.use_heave = self.cfg.use_heave
-        self.tau = float(vehicle.vertical_pair.time_constant_s) if self.cfg.thruster_lag else 0.0
         self.max_step = float(self.cfg.max_step_s)
         self.t = 0.0
         self._inn = np.empty(len(MEASUREMENTS))  # reused output buffers of update()
         self._sv = np.empty(len(MEASUREMENTS))
+        self._cmd = np.zeros(self.n_thr)
+        self._inp = np.zeros(12)
+        self._work = np.empty(KN.WORK + self.n_thr)
         self.reset()
+
+    def thruster_vector(self, f_vert) -> np.ndarray:
+        """[f_stern, f_bow] as forces in the vehicle's thruster order (others 0)."""
+        out = np.zeros(self.n_thr)
+        out[self.i_stern], out[self.i_bow] = float(f_vert[0]), float(f_vert[1])
+        return out
 
     def reset(self, z: float = 0.0, theta: float = 0.0, w: float = 0.0, q: float = 0.0,
               f_vert: tuple[float, float] = (0.0, 0.0), t: float = 0.0) -> None:
@@ -137,8 +129,8 @@ class AugmentedEKF:
         and thruster lag states at ``f_vert`` [N]."""
         self.x = np.zeros(self.n)
         self.x[:4] = (z, theta, w, q)
-        self.P = initial_covariance(self.cfg)
-        self.lag = np.array(f_vert, dtype=float)
+        self.P = self.P0.copy()
+        self.lag = self.thruster_vector(f_vert)
         self.t = float(t)
 
     # -- the two steps ------------------------------------------------------------------
@@ -147,8 +139,11 @@ class AugmentedEKF:
         speed u [m/s] held over the interval (sub-stepped to ``max_step_s``)."""
         if not dt >= 0:
             raise ValueError(f"dt must be >= 0, got {dt}")
-        K.predict_span(self.x, self.P, float(f_vert_cmd[0]), float(f_vert_cmd[1]), self.lag, self.tau,
-                       float(u), float(dt), self.max_step, self.c, self.qc)
+        cmd = self._cmd
+        cmd[self.i_stern], cmd[self.i_bow] = float(f_vert_cmd[0]), float(f_vert_cmd[1])
+        self._inp[6] = float(u)
+        KN.predict_span(self.x, self.P, cmd, self.lag, self.tau, self._inp, float(dt), self.max_step, self.c,
+                        self.qc, self._work)
         self.t += float(dt)
 
     def update(self, t: float, y_partial) -> UpdateResult:
@@ -156,7 +151,7 @@ class AugmentedEKF:
         names (:data:`MEASUREMENTS`) to values, or a length-4 array with NaN for absent."""
         y = self._measurement_vector(y_partial)
         inn, sv = self._inn, self._sv
-        nis, dof = K.update_step(self.x, self.P, y, self.R, self.c, inn, sv)
+        nis, dof = KN.update_step(self.x, self.P, y, self.R, self._inp, self.c, inn, sv)
         self.t = float(t)
         return UpdateResult(inn.copy(), sv.copy(), nis, dof)
 

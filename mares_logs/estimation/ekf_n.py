@@ -45,8 +45,8 @@ SLOTS = (("depth_m", "z_m", 0), ("pitch_rad", "theta_rad", 2), ("pitch_rate_rad_
 _ANGLE_INPUT = {"roll_rad": 3, "pitch_rad": 4, "yaw_rad": 5}  # η index a measured angle feeds
 
 
-def monitored_thrusters(vp: VehicleParams, six: SixDofModel) -> tuple[int, ...]:
-    S = list(vp.dof_indices)
+def monitored_thrusters(vp: VehicleParams, six: SixDofModel, S=None) -> tuple[int, ...]:
+    S = list(vp.dof_indices) if S is None else list(S)
     return tuple(i for i in range(len(vp.thrusters)) if np.any(np.abs(six.B[S, i]) >= MIN_EFFECT))
 
 
@@ -125,12 +125,15 @@ class TraceN:
 class GeneralEKF:
     """The filter's constant parts for one vehicle file and configuration."""
 
-    def __init__(self, vehicle: VehicleParams, cfg: EkfConfig | None = None):
+    def __init__(self, vehicle: VehicleParams, cfg: EkfConfig | None = None, *, six: SixDofModel | None = None,
+                 dofs=None):
+        """``six``: the 6-DOF model to use (default: from the vehicle file; tests pass a wrong one);
+        ``dofs``: modelled DOFs (default: the vehicle file's)."""
         self.cfg = cfg = cfg or EkfConfig()
         self.vehicle = vehicle
-        self.six = SixDofModel.from_params(vehicle)
-        self.red = ReducedModel.from_model(self.six)
-        self.gidx = monitored_thrusters(vehicle, self.six)
+        self.six = six or SixDofModel.from_params(vehicle)
+        self.red = ReducedModel.from_model(self.six, dofs)
+        self.gidx = monitored_thrusters(vehicle, self.six, self.red.dofs)
         if not self.gidx:
             raise AnalysisError(f"{vehicle.source or vehicle.name}: no thruster acts on the modelled DOFs "
                                 f"{list(vehicle.dofs)}")

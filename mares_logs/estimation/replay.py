@@ -23,7 +23,7 @@ import pandas as pd
 from .. import config as _config
 from ..errors import AnalysisError, MissingChannelError
 from ..vehicle import VehicleParams, VerticalModel
-from . import _kernels as K
+from . import _kernels_n as KN
 from .config import AnalysisConfig, EkfConfig
 from .ekf import MEASUREMENTS, AugmentedEKF
 from .trace import Trace
@@ -110,9 +110,12 @@ def replay(frame, vehicle: VehicleParams, cfg: EkfConfig | AnalysisConfig | None
     if progress:
         progress(0, N)
     Yk = np.ascontiguousarray(Y[k0:])
-    K.run_kernel(t, np.ascontiguousarray(cmd_s[k0:]), np.ascontiguousarray(cmd_b[k0:]),
-                 np.ascontiguousarray(u[k0:]), Yk, ekf.R, ekf.qc, ekf.x, ekf.P, ekf.tau, ekf.max_step,
-                 ekf.c, ekf.lag, X, PD, PG, INN, SV, NIS, DOF)
+    CMD = np.zeros((N, ekf.n_thr))
+    CMD[:, ekf.i_stern], CMD[:, ekf.i_bow] = cmd_s[k0:], cmd_b[k0:]
+    INP = np.zeros((N, 12))
+    INP[:, 6] = u[k0:]
+    KN.run_kernel(t, CMD, INP, Yk, ekf.R, ekf.qc, ekf.x, ekf.P, ekf.tau, ekf.max_step,
+                  ekf.c, ekf.lag, X, PD, PG, INN, SV, NIS, DOF)
     if progress:
         progress(N, N)
     if not np.all(np.isfinite(X[-1])):
@@ -121,7 +124,7 @@ def replay(frame, vehicle: VehicleParams, cfg: EkfConfig | AnalysisConfig | None
                             "(non-finite state); check the vehicle file and the thrust units")
     effective = {"ekf": _config.to_dict(cfg), "vehicle_source": vehicle.source,
                  "vehicle": _config.to_dict(vehicle), "depth_lever_arm_m": ekf.x_s,
-                 "thruster_lag_s": ekf.tau, "R_diag": ekf.R.tolist(), "Q_spectral": ekf.qc.tolist()}
+                 "thruster_lag_s": float(ekf.tau[ekf.i_stern]), "R_diag": ekf.R.tolist(), "Q_spectral": ekf.qc.tolist()}
     counts = {"rows_in_frame": int(t_all.size), "rows_skipped_before_start": int(k0), "steps": int(N)}
     for i, name in enumerate(MEASUREMENTS):
         counts[f"updates_{name}"] = int(np.count_nonzero(~np.isnan(Yk[1:, i])))
