@@ -140,7 +140,20 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
     if at_surface.any():
         reasons.append(f"at the surface (z < {surf_z:.2f} m, half the hull height, and {cfg.surface_settle_s:g} s "
                        "after it)")
-    bad |= gap | at_surface
+    # a thruster at its force limit: the loop has lost authority and the lagged, saturated force
+    # is not the model's (the paper stage's saturation rule, per thruster here)
+    sat = np.zeros(t.size, bool)
+    if cfg.saturation != "off":
+        lims = {t_["name"]: (t_["max_forward_n"], t_["max_reverse_n"])
+                for t_ in trace.config.get("vehicle", {}).get("thrusters", ()) if isinstance(t_, dict)}
+        for j, name in enumerate(trace.all_thrusters):
+            if name in lims:
+                fwd, rev = lims[name]
+                f = trace.f_cmd_n[:, j]
+                sat |= (f >= cfg.saturation_fraction * fwd) | (f <= -cfg.saturation_fraction * rev)
+        if sat.any():
+            reasons.append(f"a thruster saturated (|f_cmd| ≥ {cfg.saturation_fraction:g} × its limit)")
+    bad |= gap | at_surface | sat
     few = active.sum(axis=1) < 2
     if (few & ~bad).any():
         reasons.append("fewer than two thrusters commanded: no γ to compare")
