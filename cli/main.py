@@ -18,6 +18,7 @@ import traceback
 
 from mares_logs import __version__
 from mares_logs.errors import MaresError
+from mares_logs.outputs import check_command_outputs
 
 from . import commands
 
@@ -71,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return EXIT_INPUT
     try:
+        check_command_outputs(args)  # -o / --trace never onto an input (exit 2)
         return int(args.func(args) or 0)
     except MaresError as exc:
         if getattr(args, "verbose", False):

@@ -44,6 +44,10 @@ class FrameValidationError(InputError):
         self.problems = list(problems or [])
 
 
+class OutputError(InputError):
+    """An output cannot be written: it would overwrite an input, or the disk refused it."""
+
+
 class MissingChannelError(InputError):
     """A stage needs frame columns the log does not provide."""
 

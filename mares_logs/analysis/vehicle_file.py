@@ -100,7 +100,9 @@ def write_corrected_vehicle(
     """Write the corrected vehicle file next to nothing else; returns its path."""
     src = Path(nominal.source) if nominal.source else config.packaged_data("vehicle_mares.toml")
     text = src.read_text(encoding="utf-8") if src.is_file() else ""
+    from ..outputs import write_text
+
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(render_corrected(text, nominal, corrected, header), encoding="utf-8")
+    write_text(out, render_corrected(text, nominal, corrected, header), protect=[nominal.source],
+               what="corrected vehicle file")
     return out

@@ -85,13 +85,16 @@ class Trace:
                 "config": self.config, "config_hash": self.config_hash, "source": self.source,
                 "surge_source": self.surge_source, "warnings": self.warnings, "counts": self.counts}
 
-    def save(self, path: str | Path) -> Path:
-        """Write the trace as Parquet (config, warnings, names in the metadata)."""
+    def save(self, path: str | Path, *, protect=()) -> Path:
+        """Write the trace as Parquet (config, warnings, names in the metadata); atomic, and
+        never onto the log it was computed from (or a ``protect`` path)."""
+        from ..outputs import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         table = pa.Table.from_pandas(self.to_frame(), preserve_index=False)
         meta = {**(table.schema.metadata or {}), META_KEY: json.dumps(self.metadata(), default=str).encode()}
-        pq.write_table(table.replace_schema_metadata(meta), path, compression="zstd")
+        with atomic_path(path, protect=[self.source, *protect], what="trace") as tmp:
+            pq.write_table(table.replace_schema_metadata(meta), tmp, compression="zstd")
         return path
 
 

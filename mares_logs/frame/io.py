@@ -11,6 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
+from ..outputs import atomic_path
 from ..parquet_meta import read_with_meta
 from .columns import COLUMN_BY_NAME
 from .core import Frame, FrameMeta, empty_events
@@ -28,11 +29,11 @@ def _column_meta(frame: Frame) -> dict[str, dict[str, str]]:
     return out
 
 
-def save_frame(frame: Frame, path: str | Path) -> Path:
+def save_frame(frame: Frame, path: str | Path, *, protect=()) -> Path:
     """Write ``frame`` to Parquet. Units, sign conventions, provenance and events go in
-    the schema metadata under ``mares_logs.frame`` (JSON)."""
+    the schema metadata under ``mares_logs.frame`` (JSON). Atomic (temporary file +
+    rename); refuses to overwrite the frame's source log or any ``protect`` path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pandas(frame.data, preserve_index=False)
     events = frame.events.replace({np.nan: None}).to_dict(orient="records")
     meta = {
@@ -44,7 +45,8 @@ def save_frame(frame: Frame, path: str | Path) -> Path:
     }
     existing = table.schema.metadata or {}
     table = table.replace_schema_metadata({**existing, META_KEY: json.dumps(meta, default=str).encode()})
-    pq.write_table(table, path, compression="zstd")
+    with atomic_path(path, protect=[frame.meta.source_path, *protect], what="frame") as tmp:
+        pq.write_table(table, tmp, compression="zstd")
     return path
 
 

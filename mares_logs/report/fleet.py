@@ -25,6 +25,7 @@ from typing import Any
 
 from .. import __version__
 from ..errors import InputError, MaresError
+from ..outputs import write_text
 from . import templates
 from .summary import fmt_duration
 
@@ -141,7 +142,7 @@ def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | 
     order = {str(p): i for i, p in enumerate(logs)}
     entries.sort(key=lambda e: order[e.log])
     index = out_dir / INDEX_NAME
-    index.write_text(render_index(entries, root), encoding="utf-8")
+    write_text(index, render_index(entries, root), protect=logs, what="fleet index")
     return FleetResult(index=str(index), entries=entries)
 
 

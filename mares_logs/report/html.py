@@ -156,11 +156,12 @@ def render(inputs: ReportInputs, *, max_points: int | None = None) -> str:
     return _built(inputs, max_points)[0]
 
 
-def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | None = None) -> ReportSummary:
+def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | None = None,
+                 protect=()) -> ReportSummary:
     """Write the report to ``path`` (parents created); return what the fleet index shows.
 
     ``max_points``: points per drawn trace (min/max per bucket, display only); default
-    ``inputs.settings.max_points``."""
+    ``inputs.settings.max_points``. Atomic; never onto the log (or a ``protect`` path)."""
     path = Path(path)
     if not inputs.provenance.created_utc:
         from dataclasses import replace
@@ -168,8 +169,10 @@ def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | No
         inputs.provenance = replace(inputs.provenance,
                                     created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S"))
     html, v, summ = _built(inputs, max_points)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(html, encoding="utf-8")
+    from ..outputs import write_text
+
+    write_text(path, html, protect=[inputs.provenance.log_path, inputs.frame.meta.source_path, *protect],
+               what="report")
     return ReportSummary(path=str(path), name=inputs.name, start_utc=summ["start_utc"],
                          duration_s=summ["duration_s"], status=v.status, headline=v.headline,
                          faulty_thrusters=v.faulty_thrusters, peak_delta=v.peak_delta, threshold=v.threshold,

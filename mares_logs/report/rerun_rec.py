@@ -116,12 +116,19 @@ def _frame(w: _Writer, frame: Frame, prefix: str = "") -> None:
         w.texts("/guidance/mode", t[keep], [f"mode: {v}" for v in m[keep]])
 
 
-def write_recording(inputs: ReportInputs, path: str | Path) -> dict[str, int]:
-    """Write the .rrd; returns the number of samples written per entity path."""
+def write_recording(inputs: ReportInputs, path: str | Path, *, protect=()) -> dict[str, int]:
+    """Write the .rrd; returns the number of samples written per entity path. Atomic
+    (temporary file + rename), never onto the log (or a ``protect`` path)."""
+    from ..outputs import atomic_path
+
+    with atomic_path(path, protect=[inputs.provenance.log_path, inputs.frame.meta.source_path, *protect],
+                     what="recording") as tmp:
+        return _write_recording(inputs, tmp)
+
+
+def _write_recording(inputs: ReportInputs, path: Path) -> dict[str, int]:
     import rerun as rr
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(uuid.uuid4()))
     rec.save(str(path))
     frame = inputs.frame

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..outputs import write_bytes, write_text
 from .closed_loop import SimResult, simulate
 from .mission import Mission, builtin_missions, load_mission
 from .writers import FORMATS, write_logs
@@ -77,7 +78,7 @@ def generate_sample(mission: Mission, out_dir: str | Path, formats=FORMATS, seed
     paths = write_logs(res, out_dir, formats)
     if copy_mission and mission.source and Path(mission.source).is_file():
         dst = Path(out_dir) / f"{mission.name}.mission.toml"
-        dst.write_bytes(Path(mission.source).read_bytes())
+        write_bytes(dst, Path(mission.source).read_bytes(), what="mission copy")
         paths["mission"] = dst
     summary = summarize(res)
     summary["files"] = {k: {"path": p.name, "bytes": p.stat().st_size} for k, p in paths.items()}
@@ -143,5 +144,5 @@ def regenerate_samples(out_dir: str | Path, formats=FORMATS,
         if progress is not None:
             progress(name)
         outputs.append(generate_rov_sample(load_rov_mission(rov[name]), out, copy_mission=True))
-    (out / "README.md").write_text(_readme(outputs), encoding="utf-8")
+    write_text(out / "README.md", _readme(outputs), what="sample README")
     return outputs

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ...outputs import write_bytes
 from .controller import MODE_NAMES
 from .loop import RovResult, simulate_rov
 from .mission import RovMission
@@ -69,7 +70,7 @@ def generate_rov_sample(mission: RovMission, out_dir: str | Path, formats=None, 
     paths = write_rov_logs(res, out_dir, formats or ROV_FORMATS)
     if copy_mission and mission.source and Path(mission.source).is_file():
         dst = Path(out_dir) / f"{mission.name}.mission.toml"
-        dst.write_bytes(Path(mission.source).read_bytes())
+        write_bytes(dst, Path(mission.source).read_bytes(), what="mission copy")
         paths["mission"] = dst
     summary = summarize_rov(res)
     summary["files"] = {k: {"path": p.name, "bytes": p.stat().st_size} for k, p in paths.items()}

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...outputs import atomic_open
 from ..ardusub.loop import RovResult
 from .dataflash import _STRUCT, HEAD
 
@@ -143,7 +144,7 @@ def write_ardusub_dataflash(result: RovResult, path: str | Path) -> Path:
             ch[n] = int(p)
         add(t, "RCOU", i, *ch)
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         for tid, name, fmt, cols in TYPES:
             fh.write(_fmt(tid, name, fmt, cols))
         for name, inst in (("BARO", "I"), ("BAT", "Inst")):

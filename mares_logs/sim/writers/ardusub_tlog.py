@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from ...outputs import atomic_open
 from ..ardusub.loop import RovResult
 from .tlog import _Sink
 
@@ -118,7 +119,7 @@ def write_ardusub_tlog(result: RovResult, path: str | Path) -> Path:
         rows.append((int(t), 8, i, lambda t=int(t), ch=ch: mav.servo_output_raw_encode(
             int((t - t0) // 1000) & 0xFFFFFFFF, 0, *ch)))
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         for t_ns, _, _, build in rows:
             mav.send(build())
             fh.write(struct.pack(">Q", t_ns // 1000))

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from mcap.writer import CompressionType, IndexType, Writer
 
+from ...outputs import atomic_open
 from ..ardusub.loop import RovResult
 from .canonical import dumps
 
@@ -49,7 +50,7 @@ def write_ardusub_truth(result: RovResult, path: str | Path) -> Path:
     tr, m = result.truth, result.mission
     every = int(round(1.0 / (m.sensors.servo_rate_hz * m.control_dt_s)))
     start_ns = int(round(m.start_time_unix_s * 1e9))
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         w = Writer(fh, compression=CompressionType.ZSTD,
                    index_types=IndexType.CHUNK | IndexType.METADATA | IndexType.ATTACHMENT)
         w.start(profile="", library=LIBRARY)

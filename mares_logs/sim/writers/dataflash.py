@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ...outputs import atomic_open
 from ..closed_loop import SimResult
 from .tlog import CUSTOM_MODE, SURFACE_PRESSURE_HPA
 
@@ -131,7 +132,7 @@ def write_dataflash(result: SimResult, path: str | Path) -> Path:
     for i, (t, _kind, text) in enumerate(result.events):
         add(t, "MSG", i, _record("MSG", us(t), text.encode("utf-8")[:64]))
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         for tid, name, fmt, cols in TYPES:
             fh.write(_fmt_record(tid, name, fmt, cols))
         baro_cols = _BY_NAME["BARO"][2].split(",")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, IndexType, Writer
 
+from ...outputs import atomic_open
 from ..closed_loop import SimResult
 from .canonical import dumps
 from .messages import MESSAGE_BY_KEY, MESSAGES
@@ -67,7 +68,7 @@ def truth_metadata(result: SimResult) -> dict[str, str]:
 
 def write_mcap(result: SimResult, path: str | Path) -> Path:
     path = Path(path)
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         w = Writer(fh, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD, index_types=INDEXES)
         w.start(profile=PROFILE, library=LIBRARY)
         channels = {}

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from ...outputs import atomic_open
 from ..closed_loop import SimResult
 
 SURFACE_PRESSURE_HPA = 1013.25
@@ -105,7 +106,7 @@ def write_tlog(result: SimResult, path: str | Path) -> Path:
         rows.append((int(t), 8, i, lambda text=text: mav.statustext_encode(
             mavlink.MAV_SEVERITY_INFO, text.encode("utf-8")[:50])))
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
-    with path.open("wb") as fh:
+    with atomic_open(path, "wb", what="sample log") as fh:
         for t_ns, _, _, build in rows:
             mav.send(build())
             fh.write(struct.pack(">Q", t_ns // 1000))
