@@ -159,8 +159,36 @@ def test_dataflash_reads_back_with_dfreader_and_the_ardusub_preset(written, tmp_
     assert counts["ATT"] == s["attitude"]["t_ns"].size and counts["RCOU"] == s["thrusters"]["t_ns"].size
     np.testing.assert_allclose(np.radians(att), s["attitude"]["pitch_rad"], atol=1e-4)  # centi-degrees
     got = open_log(path)
-    assert got.preset_name == "ardusub-dataflash"
-    for col, atol in (("depth_m", 1e-6), ("depth_ref_m", 1e-6), ("pitch_rate_rad_s", 1e-6)):
+    assert got.preset_name == "mares-dataflash"  # by the writer's banner, not read as ArduSub motors
+    for col, atol in (("depth_m", 1e-6), ("depth_ref_m", 1e-6), ("pitch_rate_rad_s", 1e-6),
+                      ("surge_ref_mps", 1e-6)):
         np.testing.assert_allclose(got.frame.series(col)[1], res.frame.series(col)[1], atol=atol)
+    assert set(got.frame.series("surge_source")[1]) == {"commanded"}
+    # thrust: bow on C5, stern on C7, through the vehicle's curve with the writer's own sign
+    for th in ("bow", "stern", "port", "stbd"):
+        _, f = got.frame.series(f"thrust_{th}_n")
+        _, f_sim = res.frame.series(f"thrust_{th}_n")
+        live = np.abs(f_sim) > 0.1
+        assert live.sum() > 100, th
+        np.testing.assert_allclose(f[live], f_sim[live], atol=0.03, err_msg=th)
     assert list(got.frame.series("mode")[1]) == [m for i, m in enumerate(s["mode"]["mode"])
                                                  if i == 0 or m != s["mode"]["mode"][i - 1]]
+
+
+@pytest.mark.parametrize("mission, faulty", [("healthy_dive", None), ("stern_dead_transit", "stern"),
+                                             ("bow_fault_hover", "bow")])
+def test_dataflash_samples_get_the_same_fdi_verdict_as_the_tlog(tmp_path, capsys, mission, faulty):
+    """Issue 17 item 1: 'sample healthy_dive --formats bin' then 'fdi' said FAULT on the bow."""
+    from cli.main import main
+
+    assert main(["sample", mission, "--formats", "bin,tlog", "-o", str(tmp_path), "--json"]) == 0
+    capsys.readouterr()
+    got = {}
+    for ext in ("bin", "tlog"):
+        assert main(["fdi", str(tmp_path / f"{mission}.{ext}"), "--json"]) == 0
+        got[ext] = json.loads(capsys.readouterr().out)
+    for ext, d in got.items():
+        thrusters = sorted({e["thruster"] for e in d["events"]})
+        assert thrusters == ([faulty] if faulty else []), (ext, d["verdict"])
+        assert d["surge_source"] == got["tlog"]["surge_source"] != "zero", ext
+    assert got["bin"]["verdict"] == got["tlog"]["verdict"]

@@ -75,7 +75,21 @@ class MappingInfo:
     formats: tuple[str, ...] = ()
     detect_tables: tuple[str, ...] = ()  # all must be present (table or schema names)
     detect_any: tuple[str, ...] = ()  # at least one must be present
+    #: text the log must contain: each {source = TABLE, field = FIELD, prefix = TEXT} needs a
+    #: value of TABLE.FIELD among its first rows starting with TEXT (e.g. a writer's MSG banner)
+    detect_text: tuple[dict[str, str], ...] = dataclasses.field(
+        default=(), metadata={config.OMIT_DEFAULT: True})
     priority: int = 0
+
+    def __post_init__(self):
+        for i, d in enumerate(self.detect_text):
+            if set(d) != {"source", "field", "prefix"} or not all(d.values()):
+                raise ValueError(f"detect_text[{i}]: give source, field and prefix (non-empty), got {d}")
+
+    @property
+    def detected_by(self) -> list[str]:
+        return [*(self.detect_tables or self.detect_any),
+                *(f"{d['source']}.{d['field']} '{d['prefix']}…'" for d in self.detect_text)]
 
 
 @dataclass(frozen=True)
@@ -374,7 +388,18 @@ def preset_matches(m: Mapping, raw: RawLog) -> bool:
         return False
     if m.info.detect_any and not any(normalise_schema(n) in present for n in m.info.detect_any):
         return False
-    return bool(m.info.detect_tables or m.info.detect_any)
+    for d in m.info.detect_text:
+        if not _has_text(raw, d["source"], d["field"], d["prefix"]):
+            return False
+    return bool(m.info.detect_tables or m.info.detect_any or m.info.detect_text)
+
+
+def _has_text(raw: RawLog, table: str, field: str, prefix: str, rows: int = 20) -> bool:
+    t = raw.tables.get(table)
+    values = t.fields.get(field) if t is not None else None
+    if values is None:
+        return False
+    return any(isinstance(v, str) and v.startswith(prefix) for v in values[:rows])
 
 
 def select_preset(raw: RawLog, candidates: list[Mapping] | None = None) -> tuple[Mapping | None, str]:
@@ -391,7 +416,7 @@ def select_preset(raw: RawLog, candidates: list[Mapping] | None = None) -> tuple
 
     matching.sort(key=score, reverse=True)
     best = matching[0]
-    why = f"preset '{best.name}' (matched {', '.join(best.info.detect_tables or best.info.detect_any)}"
+    why = f"preset '{best.name}' (matched {', '.join(best.info.detected_by)}"
     if len(matching) > 1:
         why += f"; also matched: {', '.join(m.name for m in matching[1:])}"
     return best, why + ")"

@@ -1,4 +1,5 @@
-"""ArduPilot DataFlash (.bin) writer, ArduSub layout (reads with the ``ardusub-dataflash`` preset).
+"""ArduPilot DataFlash (.bin) writer, ArduSub layout, MARES channels (reads with the
+``mares-dataflash`` preset, detected by the banner below).
 
 A DataFlash log is a stream of records ``0xA3 0x95 <type> <body>``; FMT records (type 128)
 declare each type's name, record length, format characters and column names before it is
@@ -16,10 +17,15 @@ used. Written types (names and columns as ArduSub logs them; only the columns li
 * BARO instance 1 (TimeUS, I, Alt, AltAMSL, Press, Temp, CRt, SMS, Offset, GndTemp, Health)
   at the depth rate: Alt = −depth reading [m, + up], Press [Pa] = 101325 + ρ g depth;
 * CTUN (TimeUS, DAlt, Alt, CRt) at the reference rate: DAlt = −z_d, Alt = −depth reading;
-* MSG (TimeUS, Message) for each event.
+* MSG (TimeUS, Message): first the banner :data:`BANNER` at TimeUS 0 (it names this layout:
+  the MARES channels carry no ArduSub MOT_/SERVO parameters, so the ArduSub preset would
+  misread them), then one for each event.
 
-TimeUS is microseconds since the start of the log (boot). The surge speed has no ArduSub
-DataFlash message and is not written.
+* MREF (TimeUS, USpd) at the reference rate: the commanded surge speed u_d [m/s] (the surge
+  speed has no ArduSub DataFlash message; this is the writer's own type, like the tlog's
+  VFR_HUD.groundspeed = u_d).
+
+TimeUS is microseconds since the start of the log (boot).
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ from ..closed_loop import SimResult
 from .tlog import CUSTOM_MODE, SURFACE_PRESSURE_HPA
 
 HEAD = b"\xa3\x95"
+#: first MSG of every log this writer makes; the ``mares-dataflash`` preset is matched by it
+BANNER = "mares-logs MARES sim: C1 port, C2 stbd, C5 bow, C7 stern"
 _STRUCT = {"b": "b", "B": "B", "h": "h", "H": "H", "i": "i", "I": "I", "q": "q", "Q": "Q", "f": "f",
            "d": "d", "n": "4s", "N": "16s", "Z": "64s", "c": "h", "C": "H", "e": "i", "E": "I", "M": "B"}
 _SCALED = {"c": 100.0, "C": 100.0, "e": 100.0, "E": 100.0}
@@ -50,6 +58,7 @@ TYPES = (
     (69, "BARO", "QBfffcfIffB", "TimeUS,I,Alt,AltAMSL,Press,Temp,CRt,SMS,Offset,GndTemp,Health"),
     (70, "CTUN", "Qfff", "TimeUS,DAlt,Alt,CRt"),
     (71, "MSG", "QZ", "TimeUS,Message"),
+    (72, "MREF", "Qf", "TimeUS,USpd"),
 )
 _BY_NAME = {name: (tid, fmt, cols) for tid, name, fmt, cols in TYPES}
 _ORDER = {name: i for i, (_, name, _, _) in enumerate(TYPES)}
@@ -129,6 +138,8 @@ def write_dataflash(result: SimResult, path: str | Path) -> Path:
     for i, t in enumerate(ref_t):
         d = depth_at.get(int(t), math.nan)
         add(t, "CTUN", i, _record("CTUN", us(t), -float(rf["depth_m"][i]), -d, 0.0))
+        add(t, "MREF", i, _record("MREF", us(t), float(rf["surge_mps"][i])))
+    rows.append((t_start - 1, _ORDER["MSG"], -1, _record("MSG", 0, BANNER.encode("utf-8"))))
     for i, (t, _kind, text) in enumerate(result.events):
         add(t, "MSG", i, _record("MSG", us(t), text.encode("utf-8")[:64]))
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
