@@ -40,8 +40,8 @@ def test_time_problems_are_resolved_and_counted():
     assert t_out.size == t.size - 2
     # the later of the duplicate samples is kept
     assert v_out[np.flatnonzero(np.isclose(t_out, 0.3))[0]] == 5.0
-    assert frame.meta.ingest_report["time_totals"] == {"nonfinite_time": 1, "backwards_steps": 1,
-                                                       "duplicate_times": 1}
+    assert frame.meta.ingest_report["time_totals"] == {"nonfinite_time": 1, "outlier_times": 0,
+                                                       "backwards_steps": 1, "duplicate_times": 1}
 
 
 def test_validate_reports_precise_problems():

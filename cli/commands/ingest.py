@@ -68,7 +68,8 @@ def run(args) -> int:
     if any(t.values()):
         print(f"  time fixes: {t.get('backwards_steps', 0)} backwards steps sorted, "
               f"{t.get('duplicate_times', 0)} duplicate times dropped, "
-              f"{t.get('nonfinite_time', 0)} non-finite times dropped")
+              f"{t.get('nonfinite_time', 0)} non-finite times dropped, "
+              f"{t.get('outlier_times', 0)} outlier times (bad timestamps) dropped")
     dec = res.raw_report
     if dec.skipped:
         print(f"  skipped while decoding: {', '.join(f'{k} {v}' for k, v in dec.skipped.items())}")

@@ -3,6 +3,9 @@
 Every ingester ends here, so time handling is the same for all formats:
 
 * samples with a non-finite time are dropped and counted;
+* samples whose time disagrees with their neighbours in file order (a flipped time bit, a
+  stray clock value: :func:`time_outliers`) are dropped and counted (``outlier_times``),
+  instead of stretching the time base to days or failing the t_s bounds;
 * a signal whose time goes backwards is put in time order (stable) and the backwards
   steps are counted;
 * repeated timestamps within one signal keep the last sample, and the discarded ones
@@ -33,6 +36,73 @@ class Signal:
     t: np.ndarray
     values: np.ndarray
     provenance: Provenance | None = None
+    #: samples already dropped by :func:`drop_time_outliers` (None: not checked yet)
+    time_outliers: int | None = None
+
+
+#: robust time-base check: a sample is an outlier when its time is further than
+#: max(OUTLIER_MIN_S, OUTLIER_STEPS x the median step) from the median of the 2k+1 samples
+#: around it in file order (k = OUTLIER_HALF_WINDOW): a single bad timestamp (or a few in a
+#: row) is dropped, a real gap (every later sample agrees with its neighbours) is kept
+OUTLIER_HALF_WINDOW = 3
+OUTLIER_MIN_S = 5.0
+OUTLIER_STEPS = 50.0
+_CHUNK = 1 << 18
+
+
+def time_outliers(t: np.ndarray) -> np.ndarray | None:
+    """Mask of samples whose time is far from the running median of its file-order
+    neighbours (None when there are too few samples to judge or none is an outlier)."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    t = np.asarray(t, dtype=float)
+    k = OUTLIER_HALF_WINDOW
+    fin = np.isfinite(t)
+    tf = t[fin] if not fin.all() else t
+    if tf.size < 2 * k + 2:
+        return None
+    d = np.abs(np.diff(tf))
+    d = d[d > 0]
+    if not d.size:
+        return None
+    tol = max(OUTLIER_MIN_S, OUTLIER_STEPS * float(np.median(d)))
+    pad = np.pad(tf, k, mode="reflect")
+    bad = np.zeros(tf.size, dtype=bool)
+    for a in range(0, tf.size, _CHUNK):
+        n = min(_CHUNK, tf.size - a)
+        med = np.median(sliding_window_view(pad[a:a + n + 2 * k], 2 * k + 1), axis=1)
+        bad[a:a + n] = np.abs(tf[a:a + n] - med) > tol
+    if not bad.any():
+        return None
+    if fin.all():
+        return bad
+    out = np.zeros(t.size, dtype=bool)
+    out[np.flatnonzero(fin)[bad]] = True
+    return out
+
+
+def drop_time_outliers(signals: Iterable[Signal]) -> list[Signal]:
+    """Each signal without its time outliers (counted in ``Signal.time_outliers``);
+    signals sharing one time array keep sharing one (filtered) array."""
+    masks: dict[int, np.ndarray | None] = {}
+    times: dict[int, np.ndarray] = {}
+    out = []
+    for s in signals:
+        if s.time_outliers is not None:
+            out.append(s)
+            continue
+        key = id(s.t)
+        if key not in masks:
+            masks[key] = time_outliers(s.t)
+        m = masks[key]
+        if m is None:
+            out.append(Signal(s.column, s.t, s.values, s.provenance, time_outliers=0))
+            continue
+        if key not in times:
+            times[key] = np.asarray(s.t)[~m]
+        out.append(Signal(s.column, times[key], np.asarray(s.values)[~m], s.provenance,
+                          time_outliers=int(m.sum())))
+    return out
 
 
 def _natural(name: str) -> list:
@@ -49,6 +119,7 @@ class TimeReport:
     samples_in: int = 0
     samples_out: int = 0
     nonfinite_time: int = 0
+    outlier_times: int = 0
     backwards_steps: int = 0
     duplicate_times: int = 0
     nan_values: int = 0
@@ -62,7 +133,7 @@ class AssemblyReport:
     per_column: dict[str, TimeReport] = field(default_factory=dict)
 
     def totals(self) -> dict[str, int]:
-        out = {"nonfinite_time": 0, "backwards_steps": 0, "duplicate_times": 0}
+        out = {"nonfinite_time": 0, "outlier_times": 0, "backwards_steps": 0, "duplicate_times": 0}
         for r in self.per_column.values():
             for k in out:
                 out[k] += getattr(r, k)
@@ -74,7 +145,8 @@ def _clean(sig: Signal) -> tuple[np.ndarray, np.ndarray, TimeReport]:
     v = np.asarray(sig.values)
     if t.shape != v.shape[:1]:
         raise InputError(f"signal '{sig.column}': {t.size} times but {len(v)} values")
-    rep = TimeReport(samples_in=int(t.size))
+    rep = TimeReport(samples_in=int(t.size) + int(sig.time_outliers or 0),
+                     outlier_times=int(sig.time_outliers or 0))
     finite = np.isfinite(t)
     if not finite.all():
         rep.nonfinite_time = int((~finite).sum())
@@ -118,7 +190,7 @@ def assemble(
     provenance: dict[str, Provenance] = dict(meta.provenance) if meta else {}
     seen: set[str] = set()
     rates: dict[int, float | None] = {}  # per distinct time array (columns of one table share it)
-    for sig in signals:
+    for sig in drop_time_outliers(signals):
         if sig.column in seen:
             raise ConfigError(f"two sources map to column '{sig.column}'")
         seen.add(sig.column)

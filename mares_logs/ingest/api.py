@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import InputError, LogFormatError, MaresError, MissingChannelError
 from ..frame import REQUIRED, Frame, FrameMeta, assemble, load_frame
+from ..frame.assemble import drop_time_outliers
 from . import registry
 from .mapping import Mapping, MappingReport, apply_mapping, load_mapping, presets, select_preset
 from .raw import DecodeReport, RawLog
@@ -194,6 +195,8 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
             f"{path}: no table maps to {', '.join(missing)} with mapping '{m.name}'"
             + (f" ({detail})" if detail else "") + f"; found {_found_summary(raw)}{_partial_clause(raw)}; "
             "write a mapping (README, 'Mapping files')")
+    # a bad timestamp is dropped (and counted) here, before it can set the time origin
+    result.signals = drop_time_outliers(result.signals)
     # t_s = 0 at the first sample, or at an earlier event up to an hour before it (boot
     # messages before the first sensor sample are kept; a stray timestamp is not)
     firsts = [float(np.nanmin(s.t)) for s in result.signals if s.t.size and np.isfinite(s.t).any()]

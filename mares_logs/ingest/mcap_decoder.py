@@ -156,20 +156,54 @@ class _TableBuilder:
         self.times.extend(times)
         self.n = n0 + k
 
-    def build(self, time_scale: float) -> RawTable:
+    def build(self, time_scale: float, report: DecodeReport | None = None) -> RawTable:
         t = np.asarray(self.times, dtype=np.int64).astype(np.float64) * time_scale
-        fields = {k: _to_array(v) for k, v in self.cols.items()}
+        fields = {}
+        for k, v in self.cols.items():
+            fields[k], bad = _to_array(v)
+            if bad and report is not None:
+                report.skip("non_numeric_value", bad)
+                report.notes.append(f"{self.name}.{k}: {bad} non-numeric value(s) in a numeric field "
+                                    "(text, true/false, too large, nested) dropped")
         return RawTable(self.name, t, fields, self.schema_name, self.encoding)
 
 
-def _to_array(values: list[Any]) -> np.ndarray:
-    """Numbers (and bools) -> float64 with NaN for absent; anything else -> object str."""
-    try:
-        arr = np.array(values, dtype=np.float64)  # None -> nan, bool -> 0/1
-        return arr
-    except (TypeError, ValueError):
-        pass
-    return np.array([None if v is None else str(v) for v in values], dtype=object)
+_NONE = type(None)
+
+
+def _to_array(values: list[Any]) -> tuple[np.ndarray, int]:
+    """A field's values as an array, and how many were dropped.
+
+    Numbers -> float64 (NaN where absent). A field of only true/false -> 1.0/0.0. A field of
+    mostly numbers with a few other values (text, true/false, integers too large for a
+    float, lists or objects left by a malformed message) -> float64 with NaN for those, and
+    their count: one bad message does not turn the field into text. Otherwise text."""
+    types = set(map(type, values))
+    if types <= {float, int, _NONE} or types <= {bool, _NONE}:
+        try:
+            return np.array(values, dtype=np.float64), 0  # None -> nan
+        except (OverflowError, TypeError, ValueError):
+            pass  # an integer beyond float range: value by value below
+    if types <= {str, _NONE}:
+        return np.array(values, dtype=object), 0
+    n_num = sum(1 for v in values if type(v) in (int, float) or (isinstance(v, int | float)
+                                                                 and not isinstance(v, bool)))
+    n_other = sum(1 for v in values if v is not None) - n_num
+    if n_num and n_num >= n_other:
+        out = np.full(len(values), np.nan)
+        bad = 0
+        for i, v in enumerate(values):
+            if v is None:
+                continue
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                try:
+                    out[i] = float(v)
+                    continue
+                except OverflowError:
+                    pass
+            bad += 1
+        return out, bad
+    return np.array([None if v is None else str(v) for v in values], dtype=object), 0
 
 
 def _read_str(buf: bytes, pos: int) -> tuple[str, int]:
@@ -307,7 +341,7 @@ class _McapStream:
     def _flush_json(self, ch: _Channel, times: list[int], datas: list[bytes]) -> None:
         try:
             objs = json.loads(b"[" + b",".join(datas) + b"]")
-        except (ValueError, UnicodeDecodeError):
+        except (ValueError, UnicodeDecodeError, RecursionError):
             objs = None
         if objs is None or len(objs) != len(datas):  # a bad payload somewhere: one by one
             good_t, objs = [], []
@@ -317,6 +351,8 @@ class _McapStream:
                     good_t.append(t)
                 except (ValueError, UnicodeDecodeError):
                     self._decode_error(ch, "invalid JSON")
+                except RecursionError:
+                    self._decode_error(ch, "JSON nested too deep")
             times = good_t
         if not objs:
             return
@@ -333,13 +369,19 @@ class _McapStream:
                     return
             except KeyError:
                 pass
-        rows = []
+        rows, good = [], []
         flatten = self.flat.flatten
-        for o in objs:
+        for t, o in zip(times, objs):
             r: dict[str, Any] = {}
-            flatten(o, r)
+            try:
+                flatten(o, r)
+            except RecursionError:  # one absurdly nested message, not a reason to reject the log
+                self._decode_error(ch, "JSON nested too deep")
+                continue
             rows.append(r)
-        table.add_rows(times, rows)
+            good.append(t)
+        if rows:
+            table.add_rows(good, rows)
 
     def _flush_generic(self, ch: _Channel, times: list[int], datas: list[bytes]) -> None:
         if ch.decode is None:
@@ -549,7 +591,7 @@ class _McapStream:
             name = ch.topic
             if name in tables:  # the same topic on two channels (different schemas)
                 name = f"{ch.topic}[{ch.id}]"
-            tables[name] = ch.table.build(1e-9)
+            tables[name] = ch.table.build(1e-9, self.report)
         if self.opts["time"] == "header":
             self._header_times(tables)
         firsts = [float(tb.t.min()) for tb in tables.values() if tb.t.size]
