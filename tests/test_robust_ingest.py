@@ -65,7 +65,10 @@ def test_one_flipped_time_bit_is_dropped_and_counted(tmp_path, bit):
     assert fr.duration_s == pytest.approx(20.0, abs=0.05)
     assert fr.meta.ingest_report["time_totals"]["outlier_times"] == 1
     assert np.isfinite(fr.series("depth_m")[1]).sum() == 199
-    assert describe_log(p)["ingest_would"] == "succeed"
+    info = describe_log(p)
+    assert info["ingest_would"] == "succeed"
+    assert info["duration_s"] == pytest.approx(20.0, abs=0.05)  # info says what ingest does
+    assert {t["name"]: t["time_outliers"] for t in info["tables"]}["/mares/depth"] == 1
 
 
 def test_flipped_time_bit_in_a_dataflash_log_does_not_change_the_verdict(tmp_path, capsys):

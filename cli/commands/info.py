@@ -73,6 +73,8 @@ def run(args) -> int:
         order = ""
         if t["backwards_steps"] or t["duplicate_times"]:
             order = f"  time back {t['backwards_steps']}x, dup {t['duplicate_times']}x"
+        if t.get("time_outliers"):
+            order += f"  {t['time_outliers']} bad timestamp(s) dropped"
         print(f"  {t['name']:<{width}} {t['count']:8d} {_fmt_rate(t['rate_hz'])}  {t['schema']}{gaps}{order}")
     if len(tables) > n:
         print(f"  ... and {len(tables) - n} more (--max-tables or --json)")

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import InputError, LogFormatError, MaresError, MissingChannelError
 from ..frame import REQUIRED, Frame, FrameMeta, assemble, load_frame
-from ..frame.assemble import drop_time_outliers
+from ..frame.assemble import drop_time_outliers, time_outliers
 from . import registry
 from .mapping import Mapping, MappingReport, apply_mapping, load_mapping, presets, select_preset
 from .raw import DecodeReport, RawLog
@@ -281,8 +281,11 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
     path = Path(path)
     raw, m, notes = decode_and_select(path, mapping=mapping, format=format,
                                       decoder_options=decoder_options, progress=progress)
-    firsts = [float(np.nanmin(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
-    lasts = [float(np.nanmax(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
+    # each table's times without the outliers ingest would drop (a flipped time bit)
+    outliers = {name: time_outliers(t.t) for name, t in raw.tables.items()}
+    good_t = {name: (t.t if outliers[name] is None else t.t[~outliers[name]]) for name, t in raw.tables.items()}
+    firsts = [float(np.nanmin(t)) for t in good_t.values() if np.isfinite(t).any()]
+    lasts = [float(np.nanmax(t)) for t in good_t.values() if np.isfinite(t).any()]
     t0 = min(firsts) if firsts else None
     out: dict[str, Any] = {
         "file": str(path), "size_bytes": path.stat().st_size, "format": raw.format,
@@ -298,11 +301,13 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
         entry = {"name": t.name, "schema": t.schema_name, "encoding": t.encoding, "count": len(t),
                  "rate_hz": t.rate_hz(), "fields": len(t.fields),
                  "field_names": list(t.fields)[:max_fields]}
-        fin = t.t[np.isfinite(t.t)]
+        tt = good_t[t.name] if t.name in good_t else t.t
+        entry["time_outliers"] = int(outliers[t.name].sum()) if outliers.get(t.name) is not None else 0
+        fin = tt[np.isfinite(tt)]
         if fin.size:
             entry["t_first_s"] = float(fin.min() - t0) if t0 is not None else None
             entry["t_last_s"] = float(fin.max() - t0) if t0 is not None else None
-        gaps = _gaps(t.t)
+        gaps = _gaps(tt)
         if "largest_gap_at_s" in gaps and t0 is not None:
             gaps["largest_gap_at_s"] -= t0  # seconds since the log's start, like t_s
         entry.update(gaps)
