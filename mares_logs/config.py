@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import tomllib
 import types
 import typing
@@ -72,7 +73,13 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
-        return float(value)
+        try:
+            v = float(value)
+        except OverflowError:
+            raise ConfigError(f"{where}: number too large ({str(value)[:20]}...)") from None
+        if not math.isfinite(v):  # nan / inf are valid TOML, never a valid setting here
+            raise ConfigError(f"{where}: must be a finite number, is {value!r}")
+        return v
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{where}: expected an integer, got {value!r}")

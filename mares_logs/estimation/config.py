@@ -64,6 +64,11 @@ class EkfConfig:
                              "pitch_sigma_rad", "pitch_rate_sigma_rad_s"])
         require_positive(self, ["heave_sigma_mps", "p0_z_m", "p0_theta_rad", "p0_w_mps", "p0_q_rad_s",
                          "p0_gamma", "p0_bias_heave_n", "p0_bias_pitch_nm", "max_step_s"])
+        # below 1 ms a long log is billions of prediction steps (hours of run time), not precision
+        if not 1e-3 <= self.max_step_s <= 10.0:
+            raise ValueError(f"max_step_s must be in [0.001, 10] s, is {self.max_step_s}")
+        if self.depth_lever_arm_m is not None and not abs(self.depth_lever_arm_m) <= 100.0:
+            raise ValueError(f"depth_lever_arm_m must be within 100 m, is {self.depth_lever_arm_m}")
 
 
 @dataclass(frozen=True)

@@ -445,12 +445,20 @@ def _depth(raw, src: ArdusubSources, params: ParamLog, pa_per_m: float, floor: f
             p0 = stored
             how = f"the log's stored surface pressure {src.pressure_reference_param}"
         if p0 is None:
-            n = min(10, p.size)
-            p0 = float(np.median(p[:n]))
+            pos = p[p > 0]
+            n = min(10, pos.size)
+            p0 = float(np.median(pos[:n])) if n else float("nan")
             how = (f"ASSUMED: median of the first {n} pressure samples (no own depth, no "
                    f"{src.pressure_reference_param}); wrong if the log starts underwater")
             notes.append("depth reference assumed at the log's start (surface start)")
-        t, depth = tp, (p - p0) / pa_per_m
+        from .transforms import plausible_pressure
+
+        ok = plausible_pressure(p, p0)
+        if not ok.all():  # 0 Pa is a dead sensor, not 10 m above the surface
+            out["implausible_pressure_dropped"] = int((~ok).sum())
+            notes.append(f"{int((~ok).sum())} pressure sample(s) outside the physical range dropped "
+                         f"({ptab.name}.{src.pressure.field})")
+        t, depth = tp[ok], (p[ok] - p0) / pa_per_m
         out.update({"method": how, "source": f"{ptab.name}.{src.pressure.field}", "p0_pa": _r(p0, 1),
                     "formula": f"(p - {p0:.1f} Pa) / {pa_per_m:g} Pa/m"})
         if stored is not None:

@@ -68,6 +68,10 @@ UNITS: dict[str, float] = {
 
 
 # -- the mapping file, as frozen dataclasses --------------------------------------------
+#: decoder names a mapping's ``formats`` may list (mares_logs.ingest.registry)
+FORMAT_NAMES = ("mcap", "tlog", "dataflash")
+
+
 @dataclass(frozen=True)
 class MappingInfo:
     name: str
@@ -82,6 +86,9 @@ class MappingInfo:
     priority: int = 0
 
     def __post_init__(self):
+        bad = [f for f in self.formats if f not in FORMAT_NAMES]
+        if bad:
+            raise ValueError(f"formats: unknown format(s) {bad}; known: {list(FORMAT_NAMES)}")
         for i, d in enumerate(self.detect_text):
             if set(d) != {"source", "field", "prefix"} or not all(d.values()):
                 raise ValueError(f"detect_text[{i}]: give source, field and prefix (non-empty), got {d}")
@@ -101,13 +108,14 @@ class Params:
     thrust_curve: Any = "vehicle"  # "vehicle" or {pwm_us = [...], force_n = [...]}
 
     def __post_init__(self):
-        for key in ("fluid_density_kg_m3", "gravity_m_s2"):
+        for key, (lo, hi) in (("fluid_density_kg_m3", (900.0, 1300.0)), ("gravity_m_s2", (9.0, 10.5))):
             v = getattr(self, key)
-            if v != "vehicle" and (isinstance(v, bool) or not isinstance(v, int | float) or v <= 0):
-                raise ValueError(f"{key} must be a positive number or \"vehicle\", got {v!r}")
+            if v != "vehicle" and (isinstance(v, bool) or not isinstance(v, int | float)
+                                   or not lo <= v <= hi):
+                raise ValueError(f"{key} must be a number in [{lo:g}, {hi:g}] or \"vehicle\", got {v!r}")
         v = self.surface_pressure_pa
-        if v != "auto" and (isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0):
-            raise ValueError(f"surface_pressure_pa must be a number [Pa] or \"auto\", got {v!r}")
+        if v != "auto" and (isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 2e5):
+            raise ValueError(f"surface_pressure_pa must be a number in [0, 200000] Pa or \"auto\", got {v!r}")
         if self.surface_samples < 1:
             raise ValueError("surface_samples must be >= 1")
         tc = self.thrust_curve
@@ -570,7 +578,8 @@ def _convert(c: ColumnMap, raw_v: np.ndarray, ctx: _Context) -> tuple[np.ndarray
     elif c.transform == "pressure_to_depth":
         sp = ctx.params.surface_pressure_pa
         p0 = tf.surface_pressure_auto(v, ctx.params.surface_samples) if sp == "auto" else float(sp)
-        v = tf.pressure_to_depth(v, ctx.rho(), ctx.g(), p0)
+        ok = tf.plausible_pressure(v, p0)
+        v = tf.pressure_to_depth(np.where(ok, v, np.nan), ctx.rho(), ctx.g(), p0)  # NaN: out of bounds
     elif c.transform == "pwm_to_force":
         v = tf.pwm_to_force(v, ctx.thrust_curve())
     return v, p0

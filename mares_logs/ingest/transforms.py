@@ -54,10 +54,28 @@ def surface_pressure_auto(p_pa: np.ndarray, n_samples: int = 10) -> float:
     before the dive). When it does not, give ``surface_pressure_pa`` explicitly.
     """
     p = np.asarray(p_pa, dtype=float)
-    p = p[np.isfinite(p)]
+    p = p[np.isfinite(p) & (p > 0)]  # a 0 / negative reading is a dead sensor, not the surface
     if p.size == 0:
         return float("nan")
     return float(np.median(p[: max(1, int(n_samples))]))
+
+
+#: plausibility of a depth sensor's pressure p [Pa] against its surface reference p0: more
+#: than ~3 m of water below the surface reference (30 kPa: more than any weather or
+#: altitude change during a dive) or deeper than the deepest ocean is not a reading; nor is
+#: p <= 0 for an absolute sensor (p0 above that margin). Dropped and counted, never turned
+#: into "depth -10 m".
+ABOVE_SURFACE_PA = 30e3
+PRESSURE_MAX_PA = 1.3e8
+
+
+def plausible_pressure(p_pa: np.ndarray, p0_pa: float) -> np.ndarray:
+    """Mask of the pressure samples that can be real readings (see :data:`ABOVE_SURFACE_PA`)."""
+    p = np.asarray(p_pa, dtype=float)
+    ok = np.isfinite(p) & (p >= p0_pa - ABOVE_SURFACE_PA) & (p <= PRESSURE_MAX_PA)
+    if p0_pa > ABOVE_SURFACE_PA:
+        ok &= p > 0
+    return ok
 
 
 def pressure_to_depth(p_pa: np.ndarray, rho_kg_m3: float, g_m_s2: float, p0_pa: float) -> np.ndarray:

@@ -154,6 +154,18 @@ class RigidBody:
             raise ValueError(f"rigid_body.inertia_kg_m2 must be > 0, is {self.inertia_kg_m2}")
         if self.mass_kg > 1e6:
             raise ValueError(f"rigid_body.mass_kg = {self.mass_kg} is not a small vehicle")
+        # water (fresh to the Dead Sea) and gravity anywhere on the Earth's surface
+        if not 900.0 <= self.rho_kg_m3 <= 1300.0:
+            raise ValueError(f"rigid_body.rho_kg_m3 must be a water density in [900, 1300] kg/m^3, "
+                             f"is {self.rho_kg_m3}")
+        if not 9.0 <= self.g_m_s2 <= 10.5:
+            raise ValueError(f"rigid_body.g_m_s2 must be in [9.0, 10.5] m/s^2, is {self.g_m_s2}")
+        if not abs(self.buoyancy_margin_n) <= 10.0 * self.W:  # a vehicle, not a balloon or a stone
+            raise ValueError(f"rigid_body.buoyancy_margin_n = {self.buoyancy_margin_n} N is more than 10x the "
+                             f"weight ({self.W:.1f} N)")
+        for name in ("length_m", "height_m"):
+            if getattr(self, name) > 100.0:
+                raise ValueError(f"rigid_body.{name} = {getattr(self, name)} m is not a small vehicle")
 
     @property
     def W(self) -> float:
@@ -213,6 +225,11 @@ class ThrustCurve:
             raise ValueError("thrust_curve: several force_n rows need voltage_v")
         if self.voltage_v and np.any(np.diff(self.voltage_v) <= 0):
             raise ValueError("thrust_curve: voltage_v must increase")
+        if self.voltage_v and not all(math.isfinite(v) and v > 0 for v in self.voltage_v):
+            raise ValueError(f"thrust_curve: voltage_v must be finite and > 0, is {self.voltage_v}")
+        if self.nominal_voltage_v is not None and not (math.isfinite(self.nominal_voltage_v)
+                                                       and self.nominal_voltage_v > 0):
+            raise ValueError(f"thrust_curve: nominal_voltage_v must be finite and > 0, is {self.nominal_voltage_v}")
         for row in self.force_n:
             f = np.asarray(row, dtype=float)
             # bench data wobble by a few grams between neighbouring points: a curve must rise
@@ -333,6 +350,13 @@ class Sensors:
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"sensors.{k} must be finite and > 0, is {v}")
+        for k in ("roll_sigma_rad", "yaw_sigma_rad", "rate_sigma_rad_s"):
+            v = getattr(self, k)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ValueError(f"sensors.{k} must be finite and > 0, is {v}")
+        if not all(math.isfinite(v) and abs(v) <= 100.0 for v in self.depth_position_m):
+            raise ValueError(f"sensors.depth_position_m (the depth sensor's lever arm) must be finite, within "
+                             f"100 m of the origin, is {self.depth_position_m}")
 
     @property
     def depth_x_m(self) -> float:
@@ -345,6 +369,18 @@ class Limits:
     max_surge_mps: float
     cruise_surge_mps: float
     depth_rating_m: float
+
+    def __post_init__(self):
+        for k in ("max_surge_mps", "depth_rating_m"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"limits.{k} must be finite and > 0, is {v}")
+        if not (math.isfinite(self.cruise_surge_mps) and 0 <= self.cruise_surge_mps <= self.max_surge_mps):
+            raise ValueError(f"limits.cruise_surge_mps must be in [0, max_surge_mps = {self.max_surge_mps}], "
+                             f"is {self.cruise_surge_mps}")
+        if self.max_surge_mps > 20.0 or self.depth_rating_m > 12000.0:
+            raise ValueError(f"limits: max_surge_mps <= 20 m/s and depth_rating_m <= 12000 m, are "
+                             f"{self.max_surge_mps}, {self.depth_rating_m}")
 
 
 @dataclass(frozen=True)
