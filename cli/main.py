@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 import traceback
@@ -62,6 +63,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush does not raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -73,7 +83,9 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INPUT
     try:
         check_command_outputs(args)  # -o / --trace never onto an input (exit 2)
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return rc
     except MaresError as exc:
         if getattr(args, "verbose", False):
             traceback.print_exc()
@@ -82,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mares-analyze: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # 'mares-analyze info LOG | head -1': the reader left, stop quietly
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, as for other tools cut off by a pipe
     except Exception as exc:  # a bug: still one line unless --verbose
         if getattr(args, "verbose", False):
             traceback.print_exc()

@@ -15,9 +15,9 @@ from .errors import InputError
 def read_with_meta(path: str | Path, key: bytes, what: str) -> tuple[pa.Table, dict[str, Any]]:
     """The table and the JSON metadata stored under ``key``; one-line InputErrors naming
     the file when it is missing, not Parquet, or not a ``what`` written by mares-logs."""
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
+    from .paths import check_input_file
+
+    path = check_input_file(path, what="Parquet file")
     try:
         table = pq.read_table(path)
     except Exception as exc:  # pyarrow raises several unrelated types

@@ -130,9 +130,9 @@ def _many(args, root: Path) -> int:
 
 
 def run(args) -> int:
-    path = Path(args.log)
-    if not path.exists():
-        raise InputError(f"{path}: no such file or directory")
+    from mares_logs.paths import check_input_file
+
+    path = check_input_file(args.log, allow_dir=True, what="log file")
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs}: must be at least 1")
     return _many(args, path) if path.is_dir() else _one(args, path)

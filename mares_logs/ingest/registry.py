@@ -72,11 +72,9 @@ def decoder_by_name(name: str) -> Decoder:
 
 def detect(path: str | Path) -> Decoder:
     """The decoder for ``path``, by content; raises a one-line error naming the file."""
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    if path.is_dir():
-        raise InputError(f"{path}: is a directory, expected a log file")
+    from ..paths import check_input_file
+
+    path = check_input_file(path, what="log file")  # no FIFO (would block), loops named
     try:
         with path.open("rb") as fh:
             head = fh.read(4096)
