@@ -38,10 +38,38 @@ def test_fleet_reports_every_readable_log_and_lists_the_rest(logs, tmp_path, cap
     assert by_name["healthy.parquet"]["summary"]["status"] == "no_fault"
     index = (out / "index.html").read_text()
     links = re.findall(r"<a href='([^']+)'", index)
-    assert sorted(links) == ["bow_dead.parquet.html", "sub__healthy.parquet.html"]
+    assert sorted(links) == ["./bow_dead.parquet.html", "./sub__healthy.parquet.html"]
     assert all((out / link).exists() for link in links)
     assert "broken.mcap" in index and "Logs that could not be read (1)" in index
     assert "<script src" not in index
+
+
+def test_fleet_names_are_unique_and_links_are_relative(logs, tmp_path, capsys):
+    """Issue 17 item 3: 'a/b' and 'a__b' both became a__b.parquet.html (the FAULT row linked
+    to the healthy report); a log named 'javascript:alert(1)' became a javascript: link."""
+    import shutil
+    from urllib.parse import unquote
+
+    d = tmp_path / "logs"
+    (d / "a").mkdir(parents=True)
+    shutil.copy(logs / "bow_dead.parquet", d / "a" / "b.parquet")
+    shutil.copy(logs / "sub" / "healthy.parquet", d / "a__b.parquet")
+    shutil.copy(logs / "sub" / "healthy.parquet", d / "javascript:alert(1).parquet")
+    out = tmp_path / "reports"
+    assert main(["report", str(d), "-o", str(out), "--jobs", "1", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    reports = {e["log"].removeprefix(str(d) + "/"): e["report"] for e in res["entries"]}
+    assert len(set(reports.values())) == 3
+    index = (out / "index.html").read_text()
+    rows = re.findall(r"<tr class='st-(\w+)'><td><a href='([^']+)'>([^<]+)</a>", index)
+    assert len(rows) == 3
+    for status, href, name in rows:
+        assert href.startswith("./") and ":" not in href, href
+        report = out / unquote(href)
+        assert report.exists()
+        want = "fault" if name == "a/b.parquet" else "no_fault"
+        assert status == want, (name, status)
+        assert ("FAULT: bow thruster" in report.read_text()) == (want == "fault"), (name, href)
 
 
 def test_single_log_report_and_view(logs, tmp_path, capsys):

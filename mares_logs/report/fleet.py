@@ -15,6 +15,7 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import os
+import re
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field
 from html import escape
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from .. import __version__
 from ..errors import InputError, MaresError
@@ -82,13 +84,41 @@ def find_logs(directory: str | Path) -> list[Path]:
     return sorted(out)
 
 
+_UNSAFE = re.compile(r"[^\w.+-]")
+
+
 def report_name(log: Path, root: Path) -> str:
-    """Unique, readable report file name: the log's path below root, '/' -> '__', + '.html'."""
+    """Readable report file name: the log's path below root, '/' -> '__', characters other
+    than letters, digits and ``._+-`` -> '_', + '.html' (see :func:`report_names` for
+    unique names)."""
     try:
         rel = log.relative_to(root)
     except ValueError:
         rel = Path(log.name)
-    return "__".join(rel.parts) + ".html"
+    return "__".join(_UNSAFE.sub("_", part) for part in rel.parts) + ".html"
+
+
+def report_names(logs: list[Path], root: Path) -> list[str]:
+    """:func:`report_name` of each log, made unique (``a/b.mcap`` and ``a__b.mcap`` both read
+    ``a__b.mcap``: the second becomes ``a__b.mcap-2.html``), case-insensitively so that they
+    stay distinct on case-insensitive file systems too."""
+    seen: set[str] = {INDEX_NAME}
+    out = []
+    for log in logs:
+        base = report_name(log, root)
+        name, k = base, 2
+        while name.lower() in seen:
+            name = f"{base.removesuffix('.html')}-{k}.html"
+            k += 1
+        seen.add(name.lower())
+        out.append(name)
+    return out
+
+
+def _href(name: str) -> str:
+    """A link to a report beside the index: always a relative path ('./', percent-encoded),
+    so a log named 'javascript:alert(1).mcap' cannot become a javascript: URL."""
+    return "./" + quote(name)
 
 
 def _one(log: str, out: str, opts: dict[str, Any]) -> FleetEntry:
@@ -123,7 +153,7 @@ def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | 
     out_dir.mkdir(parents=True, exist_ok=True)
     root = Path(root) if root is not None else (logs[0].parent if logs else out_dir)
     jobs = max(1, jobs or os.cpu_count() or 1)
-    tasks = [(str(p), str(out_dir / report_name(p, root))) for p in logs]
+    tasks = [(str(p), str(out_dir / name)) for p, name in zip(logs, report_names(logs, root))]
     entries: list[FleetEntry] = []
     if jobs == 1 or len(tasks) <= 1:
         for log, out in tasks:
@@ -185,7 +215,7 @@ def render_index(entries: list[FleetEntry], root: Path) -> str:
         dur = s.get("duration_s", float("nan"))
         rows.append(
             f"<tr class='st-{escape(s['status'])}'>"
-            f"<td><a href='{escape(e.report)}'>{escape(str(name))}</a></td>"
+            f"<td><a href='{escape(_href(e.report))}'>{escape(str(name))}</a></td>"
             f"<td>{escape(s.get('start_utc') or '—')}</td>"
             f"<td data-sort='{dur!r}'>{escape(fmt_duration(dur))}</td>"
             f"<td data-sort='{escape(s['status'])}'>"
