@@ -79,7 +79,7 @@ def test_sample_log_with_a_real_fault_still_reads_fault(fleet):
 def test_fleet_index_shows_both_verdicts(fleet):
     out, by = fleet
     index = (out / "index.html").read_text()
-    rows = {Path(e["log"]).name: re.search(rf"<tr class='st-(\w+)'><td><a href='{re.escape(e['report'])}'>"
+    rows = {Path(e["log"]).name: re.search(rf"<tr class='st-(\w+)'><td><a href='./{re.escape(e['report'])}'>"
                                            r".*?</tr>", index, re.S) for e in by.values()}
     sea, bow = rows[SEA], rows[SAMPLE.name]
     # the ArduSub log gives per-motor forces since issue 12: not analysed (no MARES pair)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import struct
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -117,3 +118,37 @@ def test_one_bad_message_is_dropped_not_the_log(tmp_path, bad, dropped):
     skipped = res.raw_report.skipped
     assert skipped.get("non_numeric_value", 0) + skipped.get("message_decode_error", 0) == dropped
     assert describe_log(p)["ingest_would"] == "succeed"
+
+
+def test_fdi_says_when_its_input_was_damaged(tmp_path, capsys):
+    """Issue 17 item 10: fdi printed no warning on damaged files where info reported damage."""
+    from cli.main import main
+
+    p = _mcap(tmp_path / "flip.mcap", depth_times={50: int(T0_NS + 5 * 10**9) ^ (1 << 50)},
+              depth_msgs={60: {"depth_m": "abc"}})
+    assert main(["fdi", str(p), "--json"]) == 0
+    w = json.loads(capsys.readouterr().out)["warnings"]
+    assert any("bad timestamp" in x and "depth_m" in x for x in w), w
+    assert any("non_numeric_value 1" in x for x in w), w
+    clean = _mcap(tmp_path / "clean.mcap")
+    assert main(["fdi", str(clean), "--json"]) == 0
+    assert not any("damaged" in x for x in json.loads(capsys.readouterr().out)["warnings"])
+
+
+def test_fdi_ingests_with_the_given_vehicle(monkeypatch, capsys):
+    """Issue 17 item 10: 'fdi --vehicle' ignored the vehicle's thrust curve at ingest."""
+    import mares_logs.ingest as ingest
+    from cli.main import main
+    from mares_logs.vehicle.params import resolve_vehicle_path
+
+    seen = {}
+    real = ingest.load_input
+
+    def spy(path, **kw):
+        seen.update(kw)
+        return real(path, **kw)
+
+    monkeypatch.setattr(ingest, "load_input", spy)
+    log = Path(__file__).resolve().parents[1] / "sample_logs" / "healthy_dive.tlog"
+    assert main(["fdi", str(log), "--vehicle", "mares", "--json"]) == 0
+    assert seen["vehicle"].source == str(resolve_vehicle_path("mares"))

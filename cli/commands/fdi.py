@@ -33,13 +33,16 @@ def register(sub) -> argparse.ArgumentParser:
     return p
 
 
-def _load(path: str):
+def _load(path: str, vehicle=None):
     try:
         from mares_logs.ingest import load_input  # the ingest branch; logs and frames
     except ImportError:
         load_input = None
     if load_input is not None:
-        return load_input(path)
+        from mares_logs.ingest import is_frame_file
+
+        # the vehicle's thrust curve and density apply at ingest too (as in 'report')
+        return load_input(path) if is_frame_file(path) else load_input(path, vehicle=vehicle)
     p = Path(path)
     if not p.exists():
         raise InputError(f"{p}: no such file")
@@ -57,7 +60,7 @@ def run(args) -> int:
 
     acfg = load_analysis_config(args.config)
     vp = load_vehicle(args.vehicle)
-    frame = _load(args.log)
+    frame = _load(args.log, vp)
     if not frame.meta.source_path:
         frame = frame.with_meta(source_path=str(args.log))
     bar = None

@@ -80,6 +80,9 @@ def run_fdi(frame, vehicle: VehicleParams, acfg: AnalysisConfig, *, mode: str | 
     if mode is not None:
         acfg = replace(acfg, detector=replace(acfg.detector, mode=mode))
     trace = run_ekf(frame, vehicle, acfg.ekf, progress=progress)
+    from ..ingest.damage import input_damage
+
+    trace.warnings.extend(input_damage(frame.meta.ingest_report or {}))  # never silent about damage
     det = detect(trace, acfg.detector)
     h = _config.config_hash({"analysis": _config.to_dict(replace(acfg, source="")), "ekf": trace.config_hash})
     before = det.decidable.copy()
