@@ -227,6 +227,15 @@ def _read_map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
     return out, end
 
 
+#: a compressed chunk may declare at most this ratio of uncompressed to compressed bytes
+#: (real MCAP chunks: < 50x; a 34 KB chunk that expands to 1.28 GB is a bomb), or
+#: MIN_CHUNK_CAP bytes whatever its ratio; decompression never produces more than declared
+MAX_CHUNK_RATIO = 1000
+MIN_CHUNK_CAP = 1 << 20
+#: and never more than this per chunk (writers use 1-4 MiB chunks; lz4 alone reaches ~250x)
+MAX_CHUNK_BYTES = 128 << 20
+
+
 class _Schema:
     __slots__ = ("id", "name", "encoding", "data")
 
@@ -462,17 +471,33 @@ class _McapStream:
         except (struct.error, ValueError):
             self.report.skip("chunk_malformed")
             return
+        if comp and (usize > max(MIN_CHUNK_CAP, MAX_CHUNK_RATIO * clen) or usize > MAX_CHUNK_BYTES):
+            self.report.skip("chunk_too_large")  # a decompression bomb, or a corrupted size field
+            self.report.notes.append(f"chunk at byte {offset}: declares {usize} bytes from {clen} compressed "
+                                     f"(limits: {MAX_CHUNK_RATIO}x, {MAX_CHUNK_BYTES >> 20} MiB): skipped, "
+                                     "not decompressed")
+            return
         try:
             if comp == "":
                 raw = data
             elif comp == "zstd":
                 import zstandard
 
-                raw = zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+                # never more than the declared size: a frame header may claim gigabytes, and
+                # decompress() would allocate them whatever max_output_size says
+                parts, n = [], 0
+                with zstandard.ZstdDecompressor().stream_reader(data) as r:
+                    while n <= usize:
+                        b = r.read(usize + 1 - n)
+                        if not b:
+                            break
+                        parts.append(b)
+                        n += len(b)
+                raw = parts[0] if len(parts) == 1 else b"".join(parts)
             elif comp == "lz4":
                 import lz4.frame
 
-                raw = lz4.frame.decompress(data)
+                raw = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=usize + 1)
             else:
                 self.report.skip(f"chunk_compression_unsupported:{comp}")
                 return

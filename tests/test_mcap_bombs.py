@@ -1,0 +1,81 @@
+"""Issue 17 item 6 (part): an MCAP chunk that decompresses to far more than it declares, or
+declares an absurd size, is skipped with bounded memory; the intact chunks after it are read.
+Peak RSS is measured in a fresh process."""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from _ingest_helpers import write_mares_mcap
+
+PEAK_LIMIT_MB = 300
+BOMB_BYTES = 400 << 20  # 400 MiB of zeros: ~13 KB of zstd, ~1.7 MB of lz4
+
+
+def _zstd(n: int) -> bytes:
+    import zstandard
+
+    out = io.BytesIO()
+    with zstandard.ZstdCompressor(write_content_size=True).stream_writer(out, size=n, closefd=False) as w:
+        z = bytes(1 << 20)
+        for _ in range(n >> 20):
+            w.write(z)
+    return out.getvalue()
+
+
+def _lz4(n: int) -> bytes:
+    import lz4.frame
+
+    c = lz4.frame.LZ4FrameCompressor()
+    z = bytes(1 << 20)
+    return b"".join([c.begin(n), *(c.compress(z) for _ in range(n >> 20)), c.flush()])
+
+
+def _patch_second_chunk(src: Path, dst: Path, data: bytes, usize: int, comp: str) -> None:
+    """(The first chunk holds the schema and channel records: item 5 of the issue.)"""
+    b = src.read_bytes()
+    pos, seen = 8, 0
+    while True:
+        op, ln = struct.unpack_from("<BQ", b, pos)
+        seen += op == 0x06
+        if op == 0x06 and seen == 2:
+            st, et = struct.unpack_from("<QQ", b, pos + 9)
+            body = (struct.pack("<QQQI", st, et, usize, 0) + struct.pack("<I", len(comp)) + comp.encode()
+                    + struct.pack("<Q", len(data)) + data)
+            dst.write_bytes(b[:pos] + struct.pack("<BQ", 0x06, len(body)) + body + b[pos + 9 + ln:])
+            return
+        pos += 9 + ln
+
+
+PROBE = """
+import json, resource, sys
+from mares_logs.ingest.mcap_decoder import DECODER
+raw = DECODER.decode(__import__("pathlib").Path(sys.argv[1]))
+print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "skipped": raw.report.skipped, "depth": len(raw.tables["/mares/depth"])}))
+"""
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    d = tmp_path_factory.mktemp("bombs")
+    return write_mares_mcap(d / "base.mcap", duration_s=20.0, chunk_size=4096)
+
+
+@pytest.mark.parametrize("comp, declared", [("zstd", 1000), ("zstd", BOMB_BYTES), ("lz4", 1000),
+                                             ("lz4", BOMB_BYTES)])
+def test_decompression_bomb_is_skipped_with_bounded_memory(base, tmp_path, comp, declared):
+    bomb = tmp_path / f"bomb_{comp}.mcap"
+    _patch_second_chunk(base, bomb, _zstd(BOMB_BYTES) if comp == "zstd" else _lz4(BOMB_BYTES), declared, comp)
+    r = subprocess.run([sys.executable, "-c", PROBE, str(bomb)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got["peak_mb"] < PEAK_LIMIT_MB, got
+    assert got["skipped"].get("chunk_too_large", 0) + got["skipped"].get("chunk_crc_mismatch", 0) == 1, got
+    assert got["depth"] > 150  # the intact chunks after the bomb are read
