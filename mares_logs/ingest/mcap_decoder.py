@@ -236,6 +236,17 @@ MIN_CHUNK_CAP = 1 << 20
 MAX_CHUNK_BYTES = 128 << 20
 
 
+def _read_at_most(reader, limit: int) -> bytes:
+    parts, n = [], 0
+    while n < limit:
+        b = reader.read(limit - n)
+        if not b:
+            break
+        parts.append(b)
+        n += len(b)
+    return b"".join(parts)
+
+
 class _Schema:
     __slots__ = ("id", "name", "encoding", "data")
 
@@ -276,6 +287,7 @@ class _McapStream:
         self.factories = None
         self.decode_errors: dict[str, int] = {}
         self.size = path.stat().st_size
+        self._zstd = None  # one zstd decompression context for the pass
 
     # -- record handling ----------------------------------------------------------------
     def _schema(self, body: bytes) -> None:
@@ -485,15 +497,16 @@ class _McapStream:
 
                 # never more than the declared size: a frame header may claim gigabytes, and
                 # decompress() would allocate them whatever max_output_size says
-                parts, n = [], 0
-                with zstandard.ZstdDecompressor().stream_reader(data) as r:
-                    while n <= usize:
-                        b = r.read(usize + 1 - n)
-                        if not b:
-                            break
-                        parts.append(b)
-                        n += len(b)
-                raw = parts[0] if len(parts) == 1 else b"".join(parts)
+                if self._zstd is None:
+                    self._zstd = zstandard.ZstdDecompressor()
+                try:
+                    declared = zstandard.frame_content_size(data)
+                except zstandard.ZstdError:
+                    declared = -1
+                if 0 <= declared <= usize:  # the frame's own size is within the chunk's: one call
+                    raw = self._zstd.decompress(data, max_output_size=usize)
+                else:
+                    raw = _read_at_most(self._zstd.stream_reader(data), usize + 1)
             elif comp == "lz4":
                 import lz4.frame
 
