@@ -152,3 +152,57 @@ def test_fdi_ingests_with_the_given_vehicle(monkeypatch, capsys):
     log = Path(__file__).resolve().parents[1] / "sample_logs" / "healthy_dive.tlog"
     assert main(["fdi", str(log), "--vehicle", "mares", "--json"]) == 0
     assert seen["vehicle"].source == str(resolve_vehicle_path("mares"))
+
+
+def _records(b: bytes):
+    """(offset, opcode, length) of the top-level MCAP records after the magic."""
+    pos = 8
+    while pos + 9 <= len(b):
+        op, ln = struct.unpack_from("<BQ", b, pos)
+        yield pos, op, ln
+        if op == 0x0F:  # DataEnd
+            return
+        pos += 9 + ln
+
+
+def test_damage_in_the_first_chunk_keeps_every_later_chunk(tmp_path):
+    """Issue 17 item 5: channels were only read from inside chunks, so one bad byte in the
+    first chunk lost every later intact chunk; the summary section has them too."""
+    from _ingest_helpers import write_mares_mcap
+
+    p = write_mares_mcap(tmp_path / "ok.mcap", duration_s=20.0, chunk_size=4096)
+    b = bytearray(p.read_bytes())
+    first = next(pos for pos, op, _ in _records(bytes(b)) if op == 0x06)
+    b[first + 9 + 40 + 20] ^= 0xFF  # inside the first chunk's compressed records
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(b))
+    full, got = open_log(p).frame, open_log(bad)
+    assert got.raw_report.skipped.get("chunk_crc_mismatch", 0) + got.raw_report.skipped.get(
+        "chunk_decompress_failed", 0) == 1
+    n_full = np.isfinite(full.series("depth_m")[1]).sum()
+    n_got = np.isfinite(got.frame.series("depth_m")[1]).sum()
+    assert n_got >= n_full - 20, (n_got, n_full)  # only the first chunk's messages lost
+
+
+def test_a_malformed_top_level_schema_record_is_skipped_not_the_rest(tmp_path):
+    from mcap.writer import Writer
+
+    p = tmp_path / "flat.mcap"
+    with p.open("wb") as fh:
+        w = Writer(fh, use_chunking=False)
+        w.start(profile="", library="test")
+        sid = w.register_schema(name="mares.Depth", encoding="jsonschema", data=b"{}")
+        cid = w.register_channel(topic="/mares/depth", message_encoding="json", schema_id=sid)
+        for i in range(100):
+            w.add_message(cid, log_time=T0_NS + i * 10**8, publish_time=T0_NS + i * 10**8,
+                          data=json.dumps({"depth_m": 1.0 + 0.01 * i}).encode())
+        w.finish()
+    b = bytearray(p.read_bytes())
+    pos = next(pos for pos, op, _ in _records(bytes(b)) if op == 0x03)
+    struct.pack_into("<I", b, pos + 9 + 2, 0xFFFFFF)  # schema name length past the record
+    p.write_bytes(bytes(b))
+    from mares_logs.ingest.mcap_decoder import DECODER
+
+    raw = DECODER.decode(p)
+    assert raw.report.skipped.get("record_malformed") == 1 and not raw.report.stopped_early
+    assert len(raw.tables["/mares/depth"]) == 100

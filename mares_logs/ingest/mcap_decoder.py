@@ -525,6 +525,40 @@ class _McapStream:
         self._records_in(raw, offset, True)
         self._flush()
 
+    def _preload_summary(self, fh) -> None:
+        """Schema and Channel records of the summary section (found through the Footer), so
+        that messages in intact chunks keep their channel when the chunk that first declared it
+        is damaged. A missing or damaged summary is ignored (the pass reads what is inline)."""
+        tail = 1 + 8 + 20 + len(MAGIC)
+        if self.size < len(MAGIC) + tail:
+            return
+        try:
+            fh.seek(self.size - tail)
+            t = fh.read(tail)
+            op, ln, summary_start = struct.unpack_from("<BQQ", t, 0)
+            if op != OP_FOOTER or ln != 20 or t[-len(MAGIC):] != MAGIC:
+                return
+            end = self.size - tail
+            if not len(MAGIC) <= summary_start < end or end - summary_start > (256 << 20):
+                return
+            fh.seek(summary_start)
+            buf = fh.read(end - summary_start)
+        except (OSError, struct.error):
+            return
+        pos, found = 0, 0
+        while pos + 9 <= len(buf):
+            op, ln = _REC_HEAD.unpack_from(buf, pos)
+            if pos + 9 + ln > len(buf):
+                break
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                try:
+                    self._other(op, buf[pos + 9:pos + 9 + ln])
+                    found += 1
+                except (struct.error, ValueError):
+                    pass
+            pos += 9 + ln
+        self.summary_records = found
+
     # -- the pass -------------------------------------------------------------------------
     def run(self) -> RawLog:
         rep = self.report
@@ -540,6 +574,8 @@ class _McapStream:
                                  "CR LF pair inside it is damaged too")
             else:
                 raise LogFormatError(f"{self.path}: not an MCAP file (bad magic {head!r})")
+            self._preload_summary(fh)
+            fh.seek(pos)
             last_report = 0
             clean_end = False
             while True:
@@ -579,9 +615,9 @@ class _McapStream:
                     else:
                         try:
                             self._other(op, body)
-                        except (struct.error, ValueError):
-                            self._stop(pos, f"malformed record {op:#04x} (corrupted)")
-                            break
+                        except (struct.error, ValueError):  # framing intact: the next record is readable
+                            rep.skip("record_malformed")
+                            rep.notes.append(f"malformed record {op:#04x} at byte {pos} skipped")
                 pos += 9 + ln
                 if self.progress is not None and pos - last_report > (1 << 20):
                     last_report = pos
