@@ -249,6 +249,52 @@ def fleet_names(tab: Table, d: Path) -> None:
         tab.add(cat, " + ".join(names), unique and safe, f"{got}")
 
 
+BOMB_PEAKS: dict[str, float] = {}
+
+
+def bombs_and_chunk_damage(tab: Table, d: Path, rng) -> None:
+    cat = "MCAP bombs (400 MiB zstd/lz4 chunks) and damaged chunks: bounded memory, intact data kept"
+    from _ingest_helpers import write_mares_mcap
+    from test_mcap_bombs import BOMB_BYTES, PEAK_LIMIT_MB, PROBE, _lz4, _patch_second_chunk, _zstd
+
+    base = write_mares_mcap(d / "base.mcap", duration_s=20.0, chunk_size=4096)
+    for comp in ("zstd", "lz4"):
+        payload = _zstd(BOMB_BYTES) if comp == "zstd" else _lz4(BOMB_BYTES)
+        for declared in (1000, BOMB_BYTES, 1 << 40):
+            bomb = d / "bomb.mcap"
+            _patch_second_chunk(base, bomb, payload, declared, comp)
+            r = subprocess.run([sys.executable, "-c", PROBE, str(bomb)], capture_output=True, text=True,
+                               timeout=300, cwd=REPO)
+            got = json.loads(r.stdout) if r.returncode == 0 else {"peak_mb": -1, "depth": 0}
+            BOMB_PEAKS[f"{comp} declaring {declared}"] = got["peak_mb"]
+            tab.add(cat, f"{comp} declaring {declared} B", 0 < got["peak_mb"] < PEAK_LIMIT_MB and got["depth"] > 150,
+                    f"peak {got['peak_mb']:.0f} MB, depth {got['depth']} {r.stderr.strip()[-80:]}")
+    from mares_logs.ingest import open_log
+
+    n_full = int(np.isfinite(open_log(base).frame.series("depth_m")[1]).sum())
+    b0 = base.read_bytes()
+    chunks = []
+    pos = 8
+    while pos + 9 <= len(b0):
+        op, ln = struct.unpack_from("<BQ", b0, pos)
+        if op == 0x0F:
+            break
+        if op == 0x06:
+            chunks.append((pos, ln))
+        pos += 9 + ln
+    for _ in range(8):
+        cpos, ln = chunks[int(rng.integers(0, len(chunks)))]
+        b = bytearray(b0)
+        off = cpos + 9 + 40 + int(rng.integers(8, max(9, ln - 48)))
+        b[off] ^= 1 << int(rng.integers(0, 8))
+        p = d / "flipped.mcap"
+        p.write_bytes(bytes(b))
+        rc, out, err = run(["ingest", p, "-o", d / "f.parquet", "--json"])
+        n = json.loads(out)["columns"]["depth_m"]["samples"] if rc == 0 else 0
+        tab.add(cat, f"bit flip in chunk at byte {cpos}", rc == 0 and n >= n_full - 20,
+                f"rc {rc}, depth {n}/{n_full} {err.strip()[:60]}")
+
+
 def render(tab: Table, seconds: float, peak_mb: float) -> str:
     lines = ["| category | cases | as expected | unexpected |", "|---|---:|---:|---|"]
     for cat, r in tab.rows.items():
@@ -258,9 +304,13 @@ def render(tab: Table, seconds: float, peak_mb: float) -> str:
     ok = sum(r["ok"] for r in tab.rows.values())
     lines.append(f"| **all** | **{total}** | **{ok}** | |")
     lines.append("")
-    lines.append(f"Seed {SEED}; {seconds:.0f} s on this machine; peak RSS of the run {peak_mb:.0f} MB. "
-                 "Resource bombs (decompression, field explosion) and MCAP recovery past a damaged "
-                 "chunk are not in this table yet (issue 17 items 5 and 6).")
+    if BOMB_PEAKS:
+        lines.append("Peak RSS decoding each bomb (fresh process, limit 300 MB): "
+                     + ", ".join(f"{k} B: {v:.0f} MB" for k, v in BOMB_PEAKS.items()) + ".")
+        lines.append("")
+    lines.append(f"Seed {SEED}; {seconds:.0f} s on this machine; peak RSS of this script {peak_mb:.0f} MB. "
+                 "Not covered yet: field-explosion messages, tlog memory on multi-GB files, forced "
+                 "format on an endless stream (issue 17 item 6), and a seeded fuzz suite with a --slow variant.")
     return "\n".join(lines)
 
 
@@ -287,11 +337,11 @@ def main_(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         for i, step in enumerate((outputs_onto_inputs, own_dataflash, bad_timestamps, bad_messages,
-                                  impossible_config, odd_paths, fleet_names)):
+                                  impossible_config, odd_paths, fleet_names, bombs_and_chunk_damage)):
             sub = d / str(i)
             sub.mkdir()
             print(f"{step.__name__} ...", file=sys.stderr)
-            if step in (bad_timestamps, bad_messages):
+            if step in (bad_timestamps, bad_messages, bombs_and_chunk_damage):
                 step(tab, sub, rng)
             else:
                 step(tab, sub)

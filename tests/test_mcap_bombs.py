@@ -53,12 +53,14 @@ def _patch_second_chunk(src: Path, dst: Path, data: bytes, usize: int, comp: str
         pos += 9 + ln
 
 
+# VmHWM: this process's own peak (ru_maxrss of a child also carries the parent's, from fork)
 PROBE = """
-import json, resource, sys
+import json, re, sys
 from mares_logs.ingest.mcap_decoder import DECODER
 raw = DECODER.decode(__import__("pathlib").Path(sys.argv[1]))
-print(json.dumps({"peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-                  "skipped": raw.report.skipped, "depth": len(raw.tables["/mares/depth"])}))
+hwm = int(re.search(r"VmHWM:\\s+(\\d+) kB", open("/proc/self/status").read()).group(1))
+print(json.dumps({"peak_mb": hwm / 1024, "skipped": raw.report.skipped,
+                  "depth": len(raw.tables["/mares/depth"])}))
 """
 
 
