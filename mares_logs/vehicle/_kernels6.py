@@ -4,6 +4,13 @@ microseconds. Every user of the dynamics (simulator plant, EKF, diagnosis fit) c
 tests/test_vehicle_model6.py checks them against the reference and the Jacobian against
 finite differences.
 
+The kernels called in inner loops (:func:`coriolis`, :func:`generalized_force`,
+:func:`kinematics`, :func:`reduced_derivative_ws` and helpers) allocate nothing and are
+compiled with ``_nrt=False`` (no reference counting of their array arguments): with it a
+reduced-model derivative costs ~6× less (measured 850 → 140 ns for MARES), which is what
+the diagnosis fit's window simulator, millions of derivatives per log, needs. A kernel that
+must allocate cannot be compiled so; it calls these.
+
 Packed model ``P`` (built by :func:`pack`), a tuple:
     0 rb      (16,) m, x_G, y_G, z_G, x_B, y_B, z_B, W, B, I_O (9, row-major)
     1 M_A     (6, 6) added mass
@@ -43,12 +50,12 @@ def pack_reduced(red) -> tuple:
             np.ascontiguousarray(red.others, dtype=np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def coriolis(nu, P, out):
     """out = C(ν)ν (C_RB, plus C_A when flagged)."""
     rb = P[0]
@@ -71,16 +78,21 @@ def coriolis(nu, P, out):
     out[4] = m * k1 - j1
     out[5] = m * k2 - j2
     if P[2][0] != 0.0:
+        # [a₁; a₂] = M_A ν, in scalars: an array allocated here (even in a branch not taken)
+        # makes every call pay reference counting, ~15× the cost of the rest of the function
         MA = P[1]
-        a = np.zeros(6)
-        for i in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc += MA[i, j] * nu[j]
-            a[i] = acc
-        d0, d1, d2 = _cross(a[0], a[1], a[2], p, q, r)
-        e0, e1, e2 = _cross(a[0], a[1], a[2], u, v, w)
-        f0, f1, f2 = _cross(a[3], a[4], a[5], p, q, r)
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(6):
+            nj = nu[j]
+            a0 += MA[0, j] * nj
+            a1 += MA[1, j] * nj
+            a2 += MA[2, j] * nj
+            a3 += MA[3, j] * nj
+            a4 += MA[4, j] * nj
+            a5 += MA[5, j] * nj
+        d0, d1, d2 = _cross(a0, a1, a2, p, q, r)
+        e0, e1, e2 = _cross(a0, a1, a2, u, v, w)
+        f0, f1, f2 = _cross(a3, a4, a5, p, q, r)
         out[0] -= d0
         out[1] -= d1
         out[2] -= d2
@@ -89,7 +101,7 @@ def coriolis(nu, P, out):
         out[5] -= e2 + f2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def generalized_force(eta, nu, f_eff, tau_ext, bscale, P, out):
     """out = τ = −C(ν)ν − D(ν)ν − g(η) + B f_eff + τ_ext (buoyancy × bscale)."""
     coriolis(nu, P, out)
@@ -126,7 +138,7 @@ def generalized_force(eta, nu, f_eff, tau_ext, bscale, P, out):
                 out[i] += Bm[i, j] * fj
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def kinematics(eta, nu, out):
     """out = η̇ = J(η) ν (6,)."""
     sph, cph = math.sin(eta[3]), math.cos(eta[3])
@@ -228,7 +240,7 @@ NO_WAVES = np.zeros((0, 5))
 
 
 # --- reduced model ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _expand(x, inp, R, eta, nu):
     S, pose = R[0], R[1]
     for i in range(6):
@@ -241,20 +253,38 @@ def _expand(x, inp, R, eta, nu):
         nu[S[i]] = x[npz + i]
 
 
+#: length of the ``work`` array of :func:`reduced_derivative_ws`
+REDUCED_WORK = 36
+
+
 @njit(cache=True)
 def reduced_derivative(x, f_eff, bias, inp, inp_dot, P, R, out):
     """out[:n] = ẋ of the reduced model, x = [pose ; ν_S] (n = p + k):
     pose rows of J(η)ν and ν̇_S = M_SS⁻¹ (τ_S + bias − M_S,in ν̇_in)."""
+    reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, np.empty(REDUCED_WORK), out)
+
+
+@njit(cache=True, _nrt=False)
+def reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, work, out):
+    """:func:`reduced_derivative` with its scratch arrays in ``work`` (≥ REDUCED_WORK floats),
+    for inner loops (an integrator): allocating them on every call costs more than the
+    equations."""
     S, pose, Mi, Msi, oth = R[0], R[1], R[2], R[3], R[4]
-    buf = np.zeros(36)  # one allocation, sliced (views cost nothing): this runs 4× per EKF step
-    eta, nu, tau, zero, kin, ts = buf[0:6], buf[6:12], buf[12:18], buf[18:24], buf[24:30], buf[30:36]
+    eta = work[0:6]
+    nu = work[6:12]
     _expand(x, inp, R, eta, nu)
+    tau = work[12:18]
+    zero = work[18:24]
+    for i in range(6):
+        zero[i] = 0.0
     generalized_force(eta, nu, f_eff, zero, 1.0, P, tau)
+    kin = work[24:30]
     kinematics(eta, nu, kin)
     npz = pose.shape[0]
     k = S.shape[0]
     for i in range(npz):
         out[i] = kin[pose[i]]
+    ts = work[30:36]
     for i in range(k):
         acc = tau[S[i]] + bias[i]
         for j in range(oth.shape[0]):
@@ -402,3 +432,94 @@ def input_matrix(P, R) -> np.ndarray:
     """M_SS⁻¹ B_S (k × N): ∂ν̇_S/∂f_eff."""
     S, Mi = R[0], R[2]
     return Mi @ P[5][S, :]
+
+
+# --- windows of the reduced model (diagnosis fit) ----------------------------------------------
+@njit(cache=True)
+def reduced_rk4_windows(P, R, i_s, i_b, n_thr, xs, x0, lag0, k0, nsteps, offset, fcs, fcb, u, udot, dt, tau, out):
+    """Many short simulations of the heave + pitch reduction R (x = [z, θ, w, q], surge speed
+    u and its rate u̇ as inputs) with two thrusters (slots i_s, i_b of the N = n_thr thruster
+    vector; the others 0 N) behind a first-order lag τ, inputs held over each step, one RK4
+    step per grid step. Window w starts from x0[w] and forces lag0[w] at grid index k0[w] and
+    takes nsteps[w] steps; out[offset[w] + j] = [z − xs sin θ, θ, q] at its grid point j.
+    Returns False if a state became non-finite (that window continues from 0). The
+    diagnosis fit's simulator (mares_logs.analysis._sim_kernels); here, next to the equations
+    it integrates, so that numba's cache (invalidated per source file) recompiles it when they
+    change."""
+    # RK4 on s = [x ; f_stern, f_bow], x = [z, θ, w, q]: ẋ from the 6-DOF kernel with the lagged
+    # forces at the stern/bow slots of f_eff, ḟ = (f_cmd − f)/τ (held f = f_cmd when τ = 0)
+    ok = True
+    x = np.empty(4)
+    xt = np.empty(4)
+    k1 = np.empty(4)
+    k2 = np.empty(4)
+    k3 = np.empty(4)
+    k4 = np.empty(4)
+    f_eff = np.zeros(n_thr)  # thrusters other than stern/bow: 0 N
+    bias = np.zeros(2)  # no bias terms
+    inp = np.zeros(12)  # [η, ν]: only u (ν[0]) is an input; z, θ, w, q come from the state
+    inp_dot = np.zeros(6)  # ν̇: only u̇
+    work = np.empty(REDUCED_WORK)
+    lag = tau > 0.0
+    h = 0.5 * dt
+    for wi in range(x0.shape[0]):
+        for i in range(4):
+            x[i] = x0[wi, i]
+        fs = lag0[wi, 0]
+        fb = lag0[wi, 1]
+        o = offset[wi]
+        out[o, 0] = x[0] - xs * math.sin(x[1])
+        out[o, 1] = x[1]
+        out[o, 2] = x[3]
+        for j in range(nsteps[wi]):
+            k = k0[wi] + j
+            cs, cb = fcs[k], fcb[k]
+            inp[6] = u[k]
+            inp_dot[0] = udot[k]
+            if not lag:
+                fs = cs
+                fb = cb
+            # stage 1
+            f_eff[i_s] = fs
+            f_eff[i_b] = fb
+            reduced_derivative_ws(x, f_eff, bias, inp, inp_dot, P, R, work, k1)
+            ds1 = (cs - fs) / tau if lag else 0.0
+            db1 = (cb - fb) / tau if lag else 0.0
+            # stage 2
+            for i in range(4):
+                xt[i] = x[i] + h * k1[i]
+            f_eff[i_s] = fs + h * ds1
+            f_eff[i_b] = fb + h * db1
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k2)
+            ds2 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db2 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            # stage 3
+            for i in range(4):
+                xt[i] = x[i] + h * k2[i]
+            f_eff[i_s] = fs + h * ds2
+            f_eff[i_b] = fb + h * db2
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k3)
+            ds3 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db3 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            # stage 4
+            for i in range(4):
+                xt[i] = x[i] + dt * k3[i]
+            f_eff[i_s] = fs + dt * ds3
+            f_eff[i_b] = fb + dt * db3
+            reduced_derivative_ws(xt, f_eff, bias, inp, inp_dot, P, R, work, k4)
+            ds4 = (cs - f_eff[i_s]) / tau if lag else 0.0
+            db4 = (cb - f_eff[i_b]) / tau if lag else 0.0
+            for i in range(4):
+                x[i] = x[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            fs = fs + dt / 6.0 * (ds1 + 2.0 * ds2 + 2.0 * ds3 + ds4)
+            fb = fb + dt / 6.0 * (db1 + 2.0 * db2 + 2.0 * db3 + db4)
+            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and abs(x[2]) < 1e3 and abs(x[3]) < 1e3):
+                ok = False
+                x[0] = 0.0
+                x[1] = 0.0
+                x[2] = 0.0
+                x[3] = 0.0
+            out[o + j + 1, 0] = x[0] - xs * math.sin(x[1])
+            out[o + j + 1, 1] = x[1]
+            out[o + j + 1, 2] = x[3]
+    return ok
