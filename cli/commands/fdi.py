@@ -36,13 +36,16 @@ def register(sub) -> argparse.ArgumentParser:
     return p
 
 
-def _load(path: str):
+def _load(path: str, vehicle=None):
     try:
         from mares_logs.ingest import load_input  # the ingest branch; logs and frames
     except ImportError:
         load_input = None
     if load_input is not None:
-        return load_input(path)
+        from mares_logs.ingest import is_frame_file
+
+        # the vehicle's thrust curve and density apply at ingest too (as in 'report')
+        return load_input(path) if is_frame_file(path) else load_input(path, vehicle=vehicle)
     p = Path(path)
     if not p.exists():
         raise InputError(f"{p}: no such file")
@@ -81,7 +84,8 @@ def run(args) -> int:
     from mares_logs.vehicle import load_vehicle
 
     acfg = load_analysis_config(args.config)
-    frame = _load(args.log)
+    # a given --vehicle (file or shipped name) applies at ingest too: thrust curve, density
+    frame = _load(args.log, load_vehicle(args.vehicle) if args.vehicle else None)
     if not frame.meta.source_path:
         frame = frame.with_meta(source_path=str(args.log))
     vp = load_vehicle(args.vehicle or _suggested_vehicle(frame))

@@ -103,22 +103,25 @@ class TraceN:
             cols[f"f_{n}_cmd_n"] = self.f_cmd_n[:, i]
         return pd.DataFrame(cols)
 
-    def save(self, path) -> Path:
-        """Write the trace as Parquet (names, configuration and warnings in the metadata)."""
+    def save(self, path, *, protect=()) -> Path:
+        """Write the trace as Parquet (names, configuration and warnings in the metadata);
+        atomic, never onto the log it was computed from (or a ``protect`` path)."""
         import json
 
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        from ..outputs import atomic_path
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         table = pa.Table.from_pandas(self.to_frame(), preserve_index=False)
         info = {"kind": "n-thruster", "state_names": list(self.state_names), "thrusters": list(self.thrusters),
                 "all_thrusters": list(self.all_thrusters), "meas_names": list(self.meas_names),
                 "config": self.config, "config_hash": self.config_hash, "source": self.source,
                 "warnings": self.warnings}
         meta = {**(table.schema.metadata or {}), b"mares_logs.trace": json.dumps(info, default=str).encode()}
-        pq.write_table(table.replace_schema_metadata(meta), path, compression="zstd")
+        with atomic_path(path, protect=[self.source, *protect], what="trace") as tmp:
+            pq.write_table(table.replace_schema_metadata(meta), tmp, compression="zstd")
         return path
 
 

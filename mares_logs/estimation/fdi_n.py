@@ -96,6 +96,9 @@ def run_fdi_n(frame, vehicle: VehicleParams, acfg: AnalysisConfig, *, mode: str 
     if mode is not None:
         acfg = replace(acfg, detector=replace(acfg.detector, mode=mode))
     tr = replay_n(frame, vehicle, acfg.ekf)
+    from ..ingest.damage import input_damage
+
+    tr.warnings.extend(input_damage(frame.meta.ingest_report or {}))  # never silent about damage
     det = detect_n(tr, acfg.detector)
     dec = det.decidable
     nis = float(np.nansum(tr.nis[dec]) / max(1, tr.nis_dof[dec].sum())) if dec.any() else float("nan")

@@ -68,6 +68,10 @@ UNITS: dict[str, float] = {
 
 
 # -- the mapping file, as frozen dataclasses --------------------------------------------
+#: decoder names a mapping's ``formats`` may list (mares_logs.ingest.registry)
+FORMAT_NAMES = ("mcap", "tlog", "dataflash")
+
+
 @dataclass(frozen=True)
 class MappingInfo:
     name: str
@@ -75,7 +79,24 @@ class MappingInfo:
     formats: tuple[str, ...] = ()
     detect_tables: tuple[str, ...] = ()  # all must be present (table or schema names)
     detect_any: tuple[str, ...] = ()  # at least one must be present
+    #: text the log must contain: each {source = TABLE, field = FIELD, prefix = TEXT} needs a
+    #: value of TABLE.FIELD among its first rows starting with TEXT (e.g. a writer's MSG banner)
+    detect_text: tuple[dict[str, str], ...] = dataclasses.field(
+        default=(), metadata={config.OMIT_DEFAULT: True})
     priority: int = 0
+
+    def __post_init__(self):
+        bad = [f for f in self.formats if f not in FORMAT_NAMES]
+        if bad:
+            raise ValueError(f"formats: unknown format(s) {bad}; known: {list(FORMAT_NAMES)}")
+        for i, d in enumerate(self.detect_text):
+            if set(d) != {"source", "field", "prefix"} or not all(d.values()):
+                raise ValueError(f"detect_text[{i}]: give source, field and prefix (non-empty), got {d}")
+
+    @property
+    def detected_by(self) -> list[str]:
+        return [*(self.detect_tables or self.detect_any),
+                *(f"{d['source']}.{d['field']} '{d['prefix']}…'" for d in self.detect_text)]
 
 
 @dataclass(frozen=True)
@@ -87,13 +108,14 @@ class Params:
     thrust_curve: Any = "vehicle"  # "vehicle" or {pwm_us = [...], force_n = [...]}
 
     def __post_init__(self):
-        for key in ("fluid_density_kg_m3", "gravity_m_s2"):
+        for key, (lo, hi) in (("fluid_density_kg_m3", (900.0, 1300.0)), ("gravity_m_s2", (9.0, 10.5))):
             v = getattr(self, key)
-            if v != "vehicle" and (isinstance(v, bool) or not isinstance(v, int | float) or v <= 0):
-                raise ValueError(f"{key} must be a positive number or \"vehicle\", got {v!r}")
+            if v != "vehicle" and (isinstance(v, bool) or not isinstance(v, int | float)
+                                   or not lo <= v <= hi):
+                raise ValueError(f"{key} must be a number in [{lo:g}, {hi:g}] or \"vehicle\", got {v!r}")
         v = self.surface_pressure_pa
-        if v != "auto" and (isinstance(v, bool) or not isinstance(v, int | float) or not v >= 0):
-            raise ValueError(f"surface_pressure_pa must be a number [Pa] or \"auto\", got {v!r}")
+        if v != "auto" and (isinstance(v, bool) or not isinstance(v, int | float) or not 0 <= v <= 2e5):
+            raise ValueError(f"surface_pressure_pa must be a number in [0, 200000] Pa or \"auto\", got {v!r}")
         if self.surface_samples < 1:
             raise ValueError("surface_samples must be >= 1")
         tc = self.thrust_curve
@@ -374,7 +396,18 @@ def preset_matches(m: Mapping, raw: RawLog) -> bool:
         return False
     if m.info.detect_any and not any(normalise_schema(n) in present for n in m.info.detect_any):
         return False
-    return bool(m.info.detect_tables or m.info.detect_any)
+    for d in m.info.detect_text:
+        if not _has_text(raw, d["source"], d["field"], d["prefix"]):
+            return False
+    return bool(m.info.detect_tables or m.info.detect_any or m.info.detect_text)
+
+
+def _has_text(raw: RawLog, table: str, field: str, prefix: str, rows: int = 20) -> bool:
+    t = raw.tables.get(table)
+    values = t.fields.get(field) if t is not None else None
+    if values is None:
+        return False
+    return any(isinstance(v, str) and v.startswith(prefix) for v in values[:rows])
 
 
 def select_preset(raw: RawLog, candidates: list[Mapping] | None = None) -> tuple[Mapping | None, str]:
@@ -391,7 +424,7 @@ def select_preset(raw: RawLog, candidates: list[Mapping] | None = None) -> tuple
 
     matching.sort(key=score, reverse=True)
     best = matching[0]
-    why = f"preset '{best.name}' (matched {', '.join(best.info.detect_tables or best.info.detect_any)}"
+    why = f"preset '{best.name}' (matched {', '.join(best.info.detected_by)}"
     if len(matching) > 1:
         why += f"; also matched: {', '.join(m.name for m in matching[1:])}"
     return best, why + ")"
@@ -545,7 +578,8 @@ def _convert(c: ColumnMap, raw_v: np.ndarray, ctx: _Context) -> tuple[np.ndarray
     elif c.transform == "pressure_to_depth":
         sp = ctx.params.surface_pressure_pa
         p0 = tf.surface_pressure_auto(v, ctx.params.surface_samples) if sp == "auto" else float(sp)
-        v = tf.pressure_to_depth(v, ctx.rho(), ctx.g(), p0)
+        ok = tf.plausible_pressure(v, p0)
+        v = tf.pressure_to_depth(np.where(ok, v, np.nan), ctx.rho(), ctx.g(), p0)  # NaN: out of bounds
     elif c.transform == "pwm_to_force":
         v = tf.pwm_to_force(v, ctx.thrust_curve())
     return v, p0

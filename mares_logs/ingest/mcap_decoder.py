@@ -156,20 +156,54 @@ class _TableBuilder:
         self.times.extend(times)
         self.n = n0 + k
 
-    def build(self, time_scale: float) -> RawTable:
+    def build(self, time_scale: float, report: DecodeReport | None = None) -> RawTable:
         t = np.asarray(self.times, dtype=np.int64).astype(np.float64) * time_scale
-        fields = {k: _to_array(v) for k, v in self.cols.items()}
+        fields = {}
+        for k, v in self.cols.items():
+            fields[k], bad = _to_array(v)
+            if bad and report is not None:
+                report.skip("non_numeric_value", bad)
+                report.notes.append(f"{self.name}.{k}: {bad} non-numeric value(s) in a numeric field "
+                                    "(text, true/false, too large, nested) dropped")
         return RawTable(self.name, t, fields, self.schema_name, self.encoding)
 
 
-def _to_array(values: list[Any]) -> np.ndarray:
-    """Numbers (and bools) -> float64 with NaN for absent; anything else -> object str."""
-    try:
-        arr = np.array(values, dtype=np.float64)  # None -> nan, bool -> 0/1
-        return arr
-    except (TypeError, ValueError):
-        pass
-    return np.array([None if v is None else str(v) for v in values], dtype=object)
+_NONE = type(None)
+
+
+def _to_array(values: list[Any]) -> tuple[np.ndarray, int]:
+    """A field's values as an array, and how many were dropped.
+
+    Numbers -> float64 (NaN where absent). A field of only true/false -> 1.0/0.0. A field of
+    mostly numbers with a few other values (text, true/false, integers too large for a
+    float, lists or objects left by a malformed message) -> float64 with NaN for those, and
+    their count: one bad message does not turn the field into text. Otherwise text."""
+    types = set(map(type, values))
+    if types <= {float, int, _NONE} or types <= {bool, _NONE}:
+        try:
+            return np.array(values, dtype=np.float64), 0  # None -> nan
+        except (OverflowError, TypeError, ValueError):
+            pass  # an integer beyond float range: value by value below
+    if types <= {str, _NONE}:
+        return np.array(values, dtype=object), 0
+    n_num = sum(1 for v in values if type(v) in (int, float) or (isinstance(v, int | float)
+                                                                 and not isinstance(v, bool)))
+    n_other = sum(1 for v in values if v is not None) - n_num
+    if n_num and n_num >= n_other:
+        out = np.full(len(values), np.nan)
+        bad = 0
+        for i, v in enumerate(values):
+            if v is None:
+                continue
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                try:
+                    out[i] = float(v)
+                    continue
+                except OverflowError:
+                    pass
+            bad += 1
+        return out, bad
+    return np.array([None if v is None else str(v) for v in values], dtype=object), 0
 
 
 def _read_str(buf: bytes, pos: int) -> tuple[str, int]:
@@ -191,6 +225,26 @@ def _read_map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
         v, p = _read_str(buf, p)
         out[k] = v
     return out, end
+
+
+#: a compressed chunk may declare at most this ratio of uncompressed to compressed bytes
+#: (real MCAP chunks: < 50x; a 34 KB chunk that expands to 1.28 GB is a bomb), or
+#: MIN_CHUNK_CAP bytes whatever its ratio; decompression never produces more than declared
+MAX_CHUNK_RATIO = 1000
+MIN_CHUNK_CAP = 1 << 20
+#: and never more than this per chunk (writers use 1-4 MiB chunks; lz4 alone reaches ~250x)
+MAX_CHUNK_BYTES = 128 << 20
+
+
+def _read_at_most(reader, limit: int) -> bytes:
+    parts, n = [], 0
+    while n < limit:
+        b = reader.read(limit - n)
+        if not b:
+            break
+        parts.append(b)
+        n += len(b)
+    return b"".join(parts)
 
 
 class _Schema:
@@ -233,6 +287,7 @@ class _McapStream:
         self.factories = None
         self.decode_errors: dict[str, int] = {}
         self.size = path.stat().st_size
+        self._zstd = None  # one zstd decompression context for the pass
 
     # -- record handling ----------------------------------------------------------------
     def _schema(self, body: bytes) -> None:
@@ -307,7 +362,7 @@ class _McapStream:
     def _flush_json(self, ch: _Channel, times: list[int], datas: list[bytes]) -> None:
         try:
             objs = json.loads(b"[" + b",".join(datas) + b"]")
-        except (ValueError, UnicodeDecodeError):
+        except (ValueError, UnicodeDecodeError, RecursionError):
             objs = None
         if objs is None or len(objs) != len(datas):  # a bad payload somewhere: one by one
             good_t, objs = [], []
@@ -317,6 +372,8 @@ class _McapStream:
                     good_t.append(t)
                 except (ValueError, UnicodeDecodeError):
                     self._decode_error(ch, "invalid JSON")
+                except RecursionError:
+                    self._decode_error(ch, "JSON nested too deep")
             times = good_t
         if not objs:
             return
@@ -333,13 +390,19 @@ class _McapStream:
                     return
             except KeyError:
                 pass
-        rows = []
+        rows, good = [], []
         flatten = self.flat.flatten
-        for o in objs:
+        for t, o in zip(times, objs):
             r: dict[str, Any] = {}
-            flatten(o, r)
+            try:
+                flatten(o, r)
+            except RecursionError:  # one absurdly nested message, not a reason to reject the log
+                self._decode_error(ch, "JSON nested too deep")
+                continue
             rows.append(r)
-        table.add_rows(times, rows)
+            good.append(t)
+        if rows:
+            table.add_rows(good, rows)
 
     def _flush_generic(self, ch: _Channel, times: list[int], datas: list[bytes]) -> None:
         if ch.decode is None:
@@ -420,17 +483,34 @@ class _McapStream:
         except (struct.error, ValueError):
             self.report.skip("chunk_malformed")
             return
+        if comp and (usize > max(MIN_CHUNK_CAP, MAX_CHUNK_RATIO * clen) or usize > MAX_CHUNK_BYTES):
+            self.report.skip("chunk_too_large")  # a decompression bomb, or a corrupted size field
+            self.report.notes.append(f"chunk at byte {offset}: declares {usize} bytes from {clen} compressed "
+                                     f"(limits: {MAX_CHUNK_RATIO}x, {MAX_CHUNK_BYTES >> 20} MiB): skipped, "
+                                     "not decompressed")
+            return
         try:
             if comp == "":
                 raw = data
             elif comp == "zstd":
                 import zstandard
 
-                raw = zstandard.ZstdDecompressor().decompress(data, max_output_size=usize)
+                # never more than the declared size: a frame header may claim gigabytes, and
+                # decompress() would allocate them whatever max_output_size says
+                if self._zstd is None:
+                    self._zstd = zstandard.ZstdDecompressor()
+                try:
+                    declared = zstandard.frame_content_size(data)
+                except zstandard.ZstdError:
+                    declared = -1
+                if 0 <= declared <= usize:  # the frame's own size is within the chunk's: one call
+                    raw = self._zstd.decompress(data, max_output_size=usize)
+                else:
+                    raw = _read_at_most(self._zstd.stream_reader(data), usize + 1)
             elif comp == "lz4":
                 import lz4.frame
 
-                raw = lz4.frame.decompress(data)
+                raw = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=usize + 1)
             else:
                 self.report.skip(f"chunk_compression_unsupported:{comp}")
                 return
@@ -444,6 +524,40 @@ class _McapStream:
             return
         self._records_in(raw, offset, True)
         self._flush()
+
+    def _preload_summary(self, fh) -> None:
+        """Schema and Channel records of the summary section (found through the Footer), so
+        that messages in intact chunks keep their channel when the chunk that first declared it
+        is damaged. A missing or damaged summary is ignored (the pass reads what is inline)."""
+        tail = 1 + 8 + 20 + len(MAGIC)
+        if self.size < len(MAGIC) + tail:
+            return
+        try:
+            fh.seek(self.size - tail)
+            t = fh.read(tail)
+            op, ln, summary_start = struct.unpack_from("<BQQ", t, 0)
+            if op != OP_FOOTER or ln != 20 or t[-len(MAGIC):] != MAGIC:
+                return
+            end = self.size - tail
+            if not len(MAGIC) <= summary_start < end or end - summary_start > (256 << 20):
+                return
+            fh.seek(summary_start)
+            buf = fh.read(end - summary_start)
+        except (OSError, struct.error):
+            return
+        pos, found = 0, 0
+        while pos + 9 <= len(buf):
+            op, ln = _REC_HEAD.unpack_from(buf, pos)
+            if pos + 9 + ln > len(buf):
+                break
+            if op in (OP_SCHEMA, OP_CHANNEL):
+                try:
+                    self._other(op, buf[pos + 9:pos + 9 + ln])
+                    found += 1
+                except (struct.error, ValueError):
+                    pass
+            pos += 9 + ln
+        self.summary_records = found
 
     # -- the pass -------------------------------------------------------------------------
     def run(self) -> RawLog:
@@ -460,6 +574,8 @@ class _McapStream:
                                  "CR LF pair inside it is damaged too")
             else:
                 raise LogFormatError(f"{self.path}: not an MCAP file (bad magic {head!r})")
+            self._preload_summary(fh)
+            fh.seek(pos)
             last_report = 0
             clean_end = False
             while True:
@@ -499,9 +615,9 @@ class _McapStream:
                     else:
                         try:
                             self._other(op, body)
-                        except (struct.error, ValueError):
-                            self._stop(pos, f"malformed record {op:#04x} (corrupted)")
-                            break
+                        except (struct.error, ValueError):  # framing intact: the next record is readable
+                            rep.skip("record_malformed")
+                            rep.notes.append(f"malformed record {op:#04x} at byte {pos} skipped")
                 pos += 9 + ln
                 if self.progress is not None and pos - last_report > (1 << 20):
                     last_report = pos
@@ -549,7 +665,7 @@ class _McapStream:
             name = ch.topic
             if name in tables:  # the same topic on two channels (different schemas)
                 name = f"{ch.topic}[{ch.id}]"
-            tables[name] = ch.table.build(1e-9)
+            tables[name] = ch.table.build(1e-9, self.report)
         if self.opts["time"] == "header":
             self._header_times(tables)
         firsts = [float(tb.t.min()) for tb in tables.values() if tb.t.size]
