@@ -7,10 +7,10 @@ import math
 import sys
 from typing import Any
 
-import numpy as np
-
 
 def _default(o: Any):
+    import numpy as np  # only here: the CLI must start without numpy (tests/test_cli_startup.py)
+
     if isinstance(o, np.integer):
         return int(o)
     if isinstance(o, np.floating):

@@ -5,11 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mares_logs.analysis import diagnose, header_lines, load_diagnose_config, write_corrected_vehicle
-from mares_logs.estimation import load_analysis_config
-from mares_logs.ingest import is_frame_file, load_input
-from mares_logs.vehicle import load_vehicle
-
 from ._common import print_json, want_progress
 from ._ingest_args import add_log_arguments, log_kwargs, progress_bar
 
@@ -56,6 +51,11 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from mares_logs.analysis import diagnose, header_lines, load_diagnose_config, write_corrected_vehicle
+    from mares_logs.estimation import load_analysis_config
+    from mares_logs.ingest import is_frame_file, load_input
+    from mares_logs.vehicle import load_vehicle
+
     vp = load_vehicle(args.vehicle)
     ana = load_analysis_config(args.config)
     cfg = load_diagnose_config(args.settings)

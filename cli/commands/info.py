@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 
-from mares_logs.ingest import describe_log
-
 from ._common import print_json, want_progress
 from ._ingest_args import add_log_arguments, log_kwargs, progress_bar
 
@@ -38,6 +36,8 @@ def _fmt_rate(r) -> str:
 
 
 def run(args) -> int:
+    from mares_logs.ingest import describe_log
+
     with progress_bar(want_progress(args), "reading") as prog:
         d = describe_log(args.log, progress=prog, max_fields=10_000 if args.json else 12,
                          **log_kwargs(args))

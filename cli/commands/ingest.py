@@ -5,9 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mares_logs.frame import save_frame
-from mares_logs.ingest import open_log
-
 from ._common import print_json, want_progress
 from ._ingest_args import add_log_arguments, log_kwargs, parse_pairs, progress_bar
 
@@ -33,6 +30,9 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from mares_logs.frame import save_frame
+    from mares_logs.ingest import open_log
+
     kw = log_kwargs(args)
     params = parse_pairs(args.param, "--param")
     with progress_bar(want_progress(args), "ingesting") as prog:

@@ -7,14 +7,14 @@ import argparse
 import sys
 
 from mares_logs.errors import ConfigError
-from mares_logs.sim.ardusub.mission import builtin_rov_missions, is_rov_mission_file, load_rov_mission
-from mares_logs.sim.mission import builtin_missions, load_mission, resolve_mission
-from mares_logs.sim.samples import SETTLE_S, generate_sample, regenerate_samples
-from mares_logs.sim.writers import ALL_FORMATS, FORMATS
-from mares_logs.sim.writers.ardusub_logs import ROV_FORMATS
 
 from ._common import print_json, want_progress
 
+# The writers' format lists, copied so that --help does not import the simulator (numpy,
+# numba); tests/test_cli_startup.py checks they equal mares_logs.sim.writers'.
+FORMATS = ("mcap", "tlog")  # mares_logs.sim.writers.FORMATS
+ALL_FORMATS = ("mcap", "tlog", "bin")  # mares_logs.sim.writers.ALL_FORMATS
+ROV_FORMATS = ("tlog", "bin", "truth")  # mares_logs.sim.writers.ardusub_logs.ROV_FORMATS
 KNOWN_FORMATS = tuple(dict.fromkeys(ALL_FORMATS + ROV_FORMATS))
 
 ORDER = 80
@@ -65,6 +65,8 @@ def _rov_mission(name_or_path: str):
     """The ROV mission named or given, or None when it is a MARES mission."""
     from pathlib import Path
 
+    from mares_logs.sim.ardusub.mission import builtin_rov_missions, is_rov_mission_file, load_rov_mission
+
     shipped = builtin_rov_missions()
     if name_or_path in shipped:
         return load_rov_mission(shipped[name_or_path])
@@ -75,6 +77,8 @@ def _rov_mission(name_or_path: str):
 
 
 def _print_human(s: dict, full: bool) -> None:
+    from mares_logs.sim.samples import SETTLE_S
+
     print(f"{s['mission']}: {s['description']}")
     for v in s["files"].values():
         print(f"  wrote {v['path']} ({v['bytes']} bytes)")
@@ -89,6 +93,10 @@ def _print_human(s: dict, full: bool) -> None:
 
 
 def run(args) -> int:
+    from mares_logs.sim.ardusub.mission import builtin_rov_missions, load_rov_mission
+    from mares_logs.sim.mission import builtin_missions, load_mission, resolve_mission
+    from mares_logs.sim.samples import generate_sample, regenerate_samples
+
     if args.list:
         rows = []
         for name, path in builtin_missions().items():

@@ -4,12 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
-from mares_logs import config
-from mares_logs.vehicle import DOF_NAMES, SixDofModel, VerticalModel, load_vehicle, pitch_effectiveness
-from mares_logs.vehicle.checks import trim_thrust, unmonitored_thrusters
-
 from ._common import print_json
 
 ORDER = 90
@@ -31,6 +25,12 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from mares_logs import config
+    from mares_logs.vehicle import DOF_NAMES, SixDofModel, VerticalModel, load_vehicle, pitch_effectiveness
+    from mares_logs.vehicle.checks import trim_thrust, unmonitored_thrusters
+
     vp = load_vehicle(args.vehicle)
     six = SixDofModel.from_params(vp)
     trim = trim_thrust(vp, six)

@@ -16,7 +16,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
+
+
+def chi2_ppf(q, dof):
+    """χ²(dof) quantile at probability ``q`` (scalar or array).
+
+    The same formula scipy.stats.chi2.ppf evaluates (2·P⁻¹(dof/2, q), P the regularized lower
+    incomplete gamma function), so the numbers are identical, without importing scipy.stats
+    (about a second of start-up); scipy.special is imported only when a quantile is needed."""
+    from scipy.special import gammaincinv
+
+    return 2.0 * gammaincinv(np.asarray(dof, dtype=float) / 2.0, np.asarray(q, dtype=float))
 
 
 def f_lambda(x):
@@ -74,7 +84,7 @@ def nis_summary(nis, dof, innovation=None, innovation_var=None, meas_names=(), *
     if d == 0:
         return NisSummary(0, 0, 0.0, float("nan"), float("nan"), float("nan"), probability, {})
     a = (1 - probability) / 2
-    lo, hi = stats.chi2.ppf([a, 1 - a], d) / d
+    lo, hi = chi2_ppf([a, 1 - a], d) / d
     per = {}
     if innovation is not None and innovation_var is not None:
         inn, sv = np.asarray(innovation, float)[sel], np.asarray(innovation_var, float)[sel]

@@ -175,9 +175,9 @@ def nis_row(iv: InnovationView) -> Row | None:
     traces = [line(iv.t[ok], iv.nis[ok], "NIS", "#1f3b73", width=1.0, decimals=3)]
     # reference: the χ² 95 % point for the most common number of measurements per step
     dof = int(np.bincount(iv.nis_dof[ok].astype(int)).argmax())
-    from scipy.stats import chi2
+    from ..estimation.measures import chi2_ppf
 
-    bound = float(chi2.ppf(0.95, dof))
+    bound = float(chi2_ppf(0.95, dof))
     return Row("nis", f"Normalized innovation squared (χ²({dof}) 95 % point {bound:.2f})", "NIS [-]",
                traces, yaxis={"type": "log"}, hlines=[(bound, f"χ² 95 % ({dof} dof)", "#000")])
 
