@@ -8,6 +8,7 @@ the peak resident set size (``ru_maxrss`` of that child, from ``os.wait4``), nex
 
     python benchmarks/cli_startup.py            # 7 runs each
     python benchmarks/cli_startup.py --runs 3
+    python benchmarks/cli_startup.py --fdi      # also a whole fdi run on the 2-minute sample
 """
 
 from __future__ import annotations
@@ -45,7 +46,10 @@ def _tool(name: str) -> str | None:
     return str(here) if here.exists() else shutil.which(name)
 
 
-def commands() -> list[tuple[str, list[str], bool]]:
+SAMPLE = Path(__file__).resolve().parent.parent / "sample_logs" / "bow_fault_hover.mcap"
+
+
+def commands(fdi: bool = False) -> list[tuple[str, list[str], bool]]:
     """(label, argv, has a target) for every command measured."""
     py = sys.executable
     ma = _tool("mares-analyze")
@@ -54,6 +58,8 @@ def commands() -> list[tuple[str, list[str], bool]]:
            ("mares-analyze --help", ma_cmd + ["--help"], True),
            ("mares-analyze --version", ma_cmd + ["--version"], True),
            ("mares-analyze fdi --help", ma_cmd + ["fdi", "--help"], True)]
+    if fdi:
+        out.append((f"mares-analyze fdi {SAMPLE.name}", ma_cmd + ["fdi", str(SAMPLE)], False))
     mav = _tool("mavlogdump.py")
     if mav:
         out.append(("mavlogdump.py --help (pymavlink, peer)", [py, mav, "--help"], False))
@@ -63,11 +69,12 @@ def commands() -> list[tuple[str, list[str], bool]]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=7, help="runs per command (default 7)")
+    ap.add_argument("--fdi", action="store_true", help="also time a whole fdi run on the 2-minute sample")
     args = ap.parse_args(argv)
     print(f"start-up, median of {args.runs} runs (peak RSS over the runs); "
           f"target {TARGET_S} s and {TARGET_MIB:g} MiB for mares-analyze")
     ok = True
-    for label, cmd, has_target in commands():
+    for label, cmd, has_target in commands(args.fdi):
         m = measure(cmd, args.runs)
         verdict = ""
         if has_target:

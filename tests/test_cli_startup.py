@@ -73,3 +73,15 @@ def test_nis_summary_bounds_unchanged():
 
     s = nis_summary(np.ones(3000), np.full(3000, 2), probability=0.99)
     assert (s.lower, s.upper) == (0.9535982422923608, 1.0476539123636959)  # before the change
+
+
+def test_fdi_run_does_not_import_scipy_stats_or_signal():
+    """scipy.stats (and scipy.signal, which imports it) cost about a second; fdi uses closed forms."""
+    from pathlib import Path
+
+    log = Path(__file__).resolve().parent.parent / "sample_logs" / "healthy_dive.mcap"
+    code = ("import contextlib, io\nfrom mares_analyze.main import main\n"
+            f"with contextlib.redirect_stdout(io.StringIO()):\n    assert main(['fdi', {str(log)!r}]) == 0\n"
+            "assert 'scipy.stats' not in sys.modules and 'scipy.signal' not in sys.modules, "
+            "[m for m in sys.modules if m.startswith('scipy.')]")
+    subprocess.run([sys.executable, "-c", "import sys\n" + code], check=True, capture_output=True)

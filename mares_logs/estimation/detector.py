@@ -202,7 +202,7 @@ def wave_band_rms(trace: Trace, cfg: DetectorConfig) -> np.ndarray:
     record when a fault starts (a zero-phase filter with a centred window hid 8 of 100 dead or
     reversed faults on the benchmark by smearing their transient back over the onset). NaN where
     there are too few depth samples."""
-    from scipy.signal import butter, sosfilt
+    from .bandpass import butter2_bandpass_sos, sosfilt  # scipy.signal's formulas, without its import
 
     out = np.full(trace.t.size, np.nan)
     i = trace.meas_names.index("depth_m")
@@ -215,7 +215,7 @@ def wave_band_rms(trace: Trace, cfg: DetectorConfig) -> np.ndarray:
     hi = min(cfg.wave_band_high_hz, 0.45 * fs)
     if not hi > cfg.wave_band_low_hz:
         return out
-    sos = butter(2, [cfg.wave_band_low_hz, hi], btype="band", fs=fs, output="sos")
+    sos = butter2_bandpass_sos(cfg.wave_band_low_hz, hi, fs)
     b = sosfilt(sos, v)
     n = max(int(round(cfg.wave_window_s * fs)), 1)
     c = np.concatenate([[0.0], np.cumsum(b * b)])
