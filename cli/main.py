@@ -4,6 +4,9 @@ Exit codes (also in README.md):
   0  success
   1  analysis failure (the input was read, the analysis could not complete)
   2  usage or input error (bad arguments, missing or unreadable file, invalid config)
+  3  fdi/report --fail-on fault: a thruster fault was found
+  4  fdi/report --fail-on mismatch: the vehicle model does not fit the log (model mismatch)
+  5  fdi/report --fail-on undecidable: the log could not be judged
 
 Errors are printed as one line on stderr; ``--verbose`` adds the traceback.
 """
@@ -30,7 +33,8 @@ identify vertical-thruster faults, replay controllers, and write post-dive repor
 """
 
 EPILOG = """\
-exit codes: 0 ok, 1 analysis failure, 2 usage or input error.
+exit codes: 0 ok, 1 analysis failure, 2 usage or input error;
+  with fdi/report --fail-on: 3 fault found, 4 model mismatch, 5 undecidable.
 Run 'mares-analyze COMMAND --help' for the options of one command.
 """
 

@@ -1,4 +1,4 @@
-"""Helpers shared by subcommands: JSON output, progress bars."""
+"""Helpers shared by subcommands: JSON output, progress bars, --fail-on exit codes."""
 
 from __future__ import annotations
 
@@ -40,3 +40,40 @@ def print_json(obj: Any) -> None:
 
 def want_progress(args) -> bool:
     return not getattr(args, "json", False) and not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
+# --fail-on: exit codes for automation (README "Exit codes"; main.EPILOG)
+EXIT_FAULT, EXIT_MISMATCH, EXIT_UNDECIDABLE = 3, 4, 5
+FAIL_ON_CODES = {"fault": EXIT_FAULT, "mismatch": EXIT_MISMATCH, "undecidable": EXIT_UNDECIDABLE}
+# verdict status (FdiResult.status, report Verdict.status) -> --fail-on word
+_STATUS_WORD = {"fault": "fault", "model_mismatch": "mismatch", "undecidable": "undecidable",
+                "not_analysed": "undecidable"}
+
+
+def _fail_words(text: str) -> list[str]:
+    import argparse
+
+    words = [w.strip() for w in text.split(",") if w.strip()]
+    bad = [w for w in words if w not in FAIL_ON_CODES]
+    if bad or not words:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected one or more of {', '.join(FAIL_ON_CODES)} "
+                                         "(comma-separated)")
+    return words
+
+
+def add_fail_on(p) -> None:
+    p.add_argument("--fail-on", action="append", type=_fail_words, default=[], metavar="WHAT",
+                   help="exit non-zero when the verdict is WHAT: fault (exit 3), mismatch (model mismatch, "
+                        "exit 4), undecidable (exit 5); comma-separated or repeated, e.g. "
+                        "--fail-on fault,mismatch")
+
+
+def fail_on_code(args, statuses) -> int:
+    """The --fail-on exit code for these verdict statuses (0 when none is asked for). With several
+    logs, the most serious verdict found wins: fault, then mismatch, then undecidable."""
+    asked = {w for ws in getattr(args, "fail_on", []) or [] for w in ws}
+    found = {_STATUS_WORD.get(s) for s in statuses} & asked
+    for word, code in FAIL_ON_CODES.items():  # in order of seriousness
+        if word in found:
+            return code
+    return 0

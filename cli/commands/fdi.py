@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mares_logs.errors import InputError
 
-from ._common import print_json, want_progress
+from ._common import add_fail_on, fail_on_code, print_json, want_progress
 
 ORDER = 20
 
@@ -21,7 +21,8 @@ def register(sub) -> argparse.ArgumentParser:
                     "which thruster failed, when, how sure. Stretches where a thruster was idle or "
                     "signals were missing are reported as undecidable. Prints a summary (verdict first, "
                     "then filter consistency and the configuration hash); --trace writes every filter "
-                    "step (state, covariance, innovations, NIS) as Parquet.",
+                    "step (state, covariance, innovations, NIS) as Parquet. --fail-on fault|mismatch|undecidable "
+                    "exits 3, 4 or 5 when the verdict is that (undecidable: no stretch could be judged).",
     )
     p.add_argument("log", metavar="LOG", help="a vehicle log (MCAP, .tlog, .bin) or a saved frame (.parquet)")
     p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
@@ -29,6 +30,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--trace", metavar="OUT.parquet", help="write the full EKF trace here")
     p.add_argument("--mode", choices=["threshold", "integrated"], help="decision mode (default: from config)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_fail_on(p)
     p.set_defaults(func=run)
     return p
 
@@ -86,4 +88,4 @@ def run(args) -> int:
         print(format_summary(res))
         if args.trace:
             print(f"trace: {args.trace} ({len(res.trace)} steps)")
-    return 0
+    return fail_on_code(args, [res.status])

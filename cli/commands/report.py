@@ -11,7 +11,7 @@ from pathlib import Path
 
 from mares_logs.errors import InputError
 
-from ._common import print_json, want_progress
+from ._common import add_fail_on, fail_on_code, print_json, want_progress
 from ._ingest_args import progress_bar
 
 ORDER = 30
@@ -41,7 +41,11 @@ def register(sub) -> argparse.ArgumentParser:
                     ".parquet) and an index.html with a sortable table (log, date, duration, verdict, "
                     "faulty thruster, peak δ; a model mismatch reads 'model mismatch', never 'FAULT'); "
                     "logs that cannot be read are listed with their error and "
-                    "the others still get reports (exit code 2 if any log failed)."),
+                    "the others still get reports (exit code 2 if any log failed, unless --fail-on found its verdict "
+                    "in some log: that code wins, the failed logs are still listed).\n\n"
+                    "--fail-on fault|mismatch|undecidable exits 3, 4 or 5 when the report's verdict is that "
+                    "(undecidable includes 'mostly undecidable' and 'not analysed'); for a folder, the most "
+                    "serious verdict over its logs: fault, then mismatch, then undecidable."),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", metavar="LOG|DIR",
@@ -65,6 +69,7 @@ def register(sub) -> argparse.ArgumentParser:
                         "judged before 'no fault' is claimed (default: the shipped report.toml)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fail_on(p)
     p.set_defaults(func=run)
     return p
 
@@ -93,7 +98,7 @@ def _one(args, path: Path) -> int:
     else:
         print(f"{summary.headline}")
         print(f"wrote {out} (analysis {t1 - t0:.1f} s, report {t2 - t1:.1f} s)")
-    return 0
+    return fail_on_code(args, [summary.status])
 
 
 def _many(args, root: Path) -> int:
@@ -126,7 +131,8 @@ def _many(args, root: Path) -> int:
             line = e.summary.get("headline", "") if e.ok else f"could not be read: {e.error}"
             print(f"{Path(e.log).name}: {line}")
         print(f"wrote {res.index} ({len(res.entries) - len(res.failed)} reports, {len(res.failed)} failed)")
-    return 2 if res.failed else 0
+    gate = fail_on_code(args, [e.summary.get("status", "") for e in res.entries if e.ok])
+    return gate or (2 if res.failed else 0)
 
 
 def run(args) -> int:

@@ -55,10 +55,23 @@ class FdiResult:
         ev = self.detection.events
         return self.nis_mismatch or (bool(ev) and len(self.implausible_events) == len(ev))
 
+    @property
+    def status(self) -> str:
+        """The verdict's kind, as :func:`verdict` words it: "model_mismatch", "fault",
+        "undecidable" (no stretch of the log could be judged) or "no_fault"."""
+        if self.model_mismatch:
+            return "model_mismatch"
+        if self.detection.events:
+            return "fault"
+        if self.detection.undecidable_fraction() >= 0.999:
+            return "undecidable"
+        return "no_fault"
+
     def to_dict(self) -> dict:
         d = self.detection.to_dict()
         return {
             "source": self.trace.source,
+            "status": self.status,
             "verdict": verdict(self),
             **d,
             "nis": self.nis.to_dict(),
