@@ -1,4 +1,4 @@
-"""Arguments and progress bar shared by the commands that read logs (info, ingest)."""
+"""The input option group and progress bar shared by every command that reads a log."""
 
 from __future__ import annotations
 
@@ -9,21 +9,41 @@ from contextlib import contextmanager
 from mares_logs.errors import ConfigError
 
 
-def add_log_arguments(p) -> None:
-    p.add_argument("--mapping", metavar="FILE",
+def add_input_arguments(p, *, analysis_config: bool = True, time_range: bool = True) -> None:
+    """The input options every command that reads a log takes (README "Commands", "Input options").
+
+    ``analysis_config``: add ``--config`` (the analysis TOML) for commands that analyse; ``time_range``:
+    add ``--start``/``--end``."""
+    g = p.add_argument_group("input options (shared by every command that reads a log)")
+    g.add_argument("--mapping", metavar="FILE",
                    help="mapping TOML file (README, 'Mapping files') or a built-in preset name; "
                         "default: detected from the log's tables")
-    p.add_argument("--format", choices=("mcap", "tlog", "dataflash"),
+    g.add_argument("--format", choices=FORMATS,
                    help="force the log format (default: detected from the file's content)")
-    p.add_argument("--vehicle", metavar="FILE",
-                   help="vehicle TOML file for the thrust curve and fluid density "
-                        "(default: shipped MARES defaults)")
-    p.add_argument("-O", "--decoder-option", action="append", default=[], metavar="KEY=VALUE",
+    g.add_argument("--vehicle", metavar="FILE",
+                   help="vehicle TOML file or shipped name (thrust curve, fluid density, model; "
+                        "default: shipped MARES defaults)")
+    if analysis_config:
+        g.add_argument("--config", metavar="FILE",
+                       help="analysis TOML: EKF and detector tuning (default: the shipped analysis.toml)")
+    if time_range:
+        g.add_argument("--start", metavar="T",
+                       help="use the log from T on: seconds since the log's start, or an ISO time "
+                            "(e.g. 2026-01-01T00:01:30Z) when the log has absolute time")
+        g.add_argument("--end", metavar="T", help="use the log up to T (as --start)")
+    g.add_argument("-O", "--decoder-option", action="append", default=[], metavar="KEY=VALUE",
                    help="decoder option, e.g. -O system=1 -O component=1 (MAVLink) or "
                         "-O time=publish_time (MCAP); overrides the mapping's [decoder]")
-    p.add_argument("-P", "--param", action="append", default=[], metavar="KEY=VALUE",
+    g.add_argument("-P", "--param", action="append", default=[], metavar="KEY=VALUE",
                    help="override a mapping [params] entry, e.g. -P surface_pressure_pa=101325")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet(p)
+
+
+def add_quiet(p) -> None:
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+
+FORMATS = ("mcap", "tlog", "dataflash")
 
 
 def _value(text: str):
@@ -44,8 +64,30 @@ def parse_pairs(pairs: list[str], what: str) -> dict:
 
 
 def log_kwargs(args) -> dict:
+    """Keyword arguments of :func:`mares_logs.ingest.describe_log` from the input options."""
     return {"mapping": args.mapping, "format": args.format, "vehicle": args.vehicle,
             "decoder_options": parse_pairs(args.decoder_option, "--decoder-option")}
+
+
+def ingest_kwargs(args) -> dict:
+    """Keyword arguments of :func:`mares_logs.ingest.open_log` (and ``load_input``)."""
+    return {**log_kwargs(args), "params": parse_pairs(args.param, "--param") or None}
+
+
+def time_range(args) -> dict:
+    return {"start": getattr(args, "start", None), "end": getattr(args, "end", None)}
+
+
+def load_log(args, path: str, progress=None):
+    """The frame of ``path`` (a log, ingested with the input options, or a saved frame), cut to
+    --start/--end, with its source path set."""
+    from mares_logs.frame import select_time
+    from mares_logs.ingest import is_frame_file, load_input
+
+    frame = load_input(path) if is_frame_file(path) else load_input(path, progress=progress, **ingest_kwargs(args))
+    if not frame.meta.source_path:
+        frame = frame.with_meta(source_path=str(path))
+    return select_time(frame, **time_range(args))
 
 
 @contextmanager

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ._common import print_json, want_progress
-from ._ingest_args import add_log_arguments, log_kwargs, progress_bar
+from ._ingest_args import add_input_arguments, load_log, progress_bar
 
 ORDER = 28
 
@@ -28,12 +28,7 @@ def register(sub) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", metavar="LOG", help="log file (MCAP, .tlog, .bin) or a saved frame (.parquet)")
-    add_log_arguments(p)
-    p.add_argument(
-        "--config",
-        metavar="FILE",
-        help="analysis TOML (EKF and detector tuning; default: shipped analysis.toml)",
-    )
+    add_input_arguments(p)
     p.add_argument(
         "--settings",
         metavar="FILE",
@@ -53,7 +48,6 @@ def register(sub) -> argparse.ArgumentParser:
 def run(args) -> int:
     from mares_logs.analysis import diagnose, header_lines, load_diagnose_config, write_corrected_vehicle
     from mares_logs.estimation import load_analysis_config
-    from mares_logs.ingest import is_frame_file, load_input
     from mares_logs.vehicle import load_vehicle
 
     vp = load_vehicle(args.vehicle)
@@ -61,11 +55,7 @@ def run(args) -> int:
     cfg = load_diagnose_config(args.settings)
     show = want_progress(args)
     with progress_bar(show, "reading") as prog:
-        frame = (
-            load_input(args.log)
-            if is_frame_file(args.log)
-            else load_input(args.log, progress=prog, **log_kwargs(args))
-        )
+        frame = load_log(args, args.log, prog)
     with progress_bar(show, "diagnosing") as prog:
         diag = diagnose(frame, vp, ana, cfg, progress=prog)
     written = None

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
-
-from mares_logs.errors import InputError
 
 from ._common import add_fail_on, fail_on_code, print_json, want_progress
+from ._ingest_args import add_input_arguments, load_log, progress_bar
 
 ORDER = 20
 
@@ -25,31 +23,13 @@ def register(sub) -> argparse.ArgumentParser:
                     "exits 3, 4 or 5 when the verdict is that (undecidable: no stretch could be judged).",
     )
     p.add_argument("log", metavar="LOG", help="a vehicle log (MCAP, .tlog, .bin) or a saved frame (.parquet)")
-    p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
+    add_input_arguments(p)
     p.add_argument("--trace", metavar="OUT.parquet", help="write the full EKF trace here")
     p.add_argument("--mode", choices=["threshold", "integrated"], help="decision mode (default: from config)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     add_fail_on(p)
     p.set_defaults(func=run)
     return p
-
-
-def _load(path: str):
-    try:
-        from mares_logs.ingest import load_input  # the ingest branch; logs and frames
-    except ImportError:
-        load_input = None
-    if load_input is not None:
-        return load_input(path)
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"{p}: no such file")
-    if p.suffix.lower() != ".parquet":
-        raise InputError(f"{p}: log ingestion is not available in this build; give a saved frame (.parquet)")
-    from mares_logs.frame import load_frame
-
-    return load_frame(p)
 
 
 def run(args) -> int:
@@ -59,9 +39,8 @@ def run(args) -> int:
 
     acfg = load_analysis_config(args.config)
     vp = load_vehicle(args.vehicle)
-    frame = _load(args.log)
-    if not frame.meta.source_path:
-        frame = frame.with_meta(source_path=str(args.log))
+    with progress_bar(want_progress(args), "reading") as prog:
+        frame = load_log(args, args.log, prog)
     bar = None
     progress = None
     if want_progress(args):

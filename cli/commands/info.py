@@ -6,7 +6,7 @@ import argparse
 import datetime as dt
 
 from ._common import print_json, want_progress
-from ._ingest_args import add_log_arguments, log_kwargs, progress_bar
+from ._ingest_args import add_input_arguments, log_kwargs, progress_bar, time_range
 
 ORDER = 10
 
@@ -20,7 +20,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "record that was dropped or corrupted. Nothing is written.",
     )
     p.add_argument("log", metavar="LOG", help="log file")
-    add_log_arguments(p)
+    add_input_arguments(p, analysis_config=False)
     p.add_argument("--max-tables", type=int, default=40, metavar="N",
                    help="list at most N tables and unmapped fields (default 40; --json lists all)")
     p.add_argument("--params", action="store_true",
@@ -40,7 +40,7 @@ def run(args) -> int:
 
     with progress_bar(want_progress(args), "reading") as prog:
         d = describe_log(args.log, progress=prog, max_fields=10_000 if args.json else 12,
-                         **log_kwargs(args))
+                         **log_kwargs(args), **time_range(args))
     if args.json:
         if not args.params and "parameters" in d:  # the full list only when asked for
             d["parameters"] = {k: v for k, v in d["parameters"].items() if k != "values"}

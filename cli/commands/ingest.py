@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ._common import print_json, want_progress
-from ._ingest_args import add_log_arguments, log_kwargs, parse_pairs, progress_bar
+from ._ingest_args import add_input_arguments, ingest_kwargs, progress_bar, time_range
 
 ORDER = 12
 
@@ -23,23 +23,22 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG", help="log file")
     p.add_argument("-o", "--output", metavar="FILE",
                    help="output Parquet file (default: LOG's name with .parquet, in the current folder)")
-    add_log_arguments(p)
+    add_input_arguments(p, analysis_config=False)
     p.add_argument("--json", action="store_true", help="print a machine-readable summary")
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
-    from mares_logs.frame import save_frame
+    from mares_logs.frame import save_frame, select_time
     from mares_logs.ingest import open_log
 
-    kw = log_kwargs(args)
-    params = parse_pairs(args.param, "--param")
+    kw = ingest_kwargs(args)
     with progress_bar(want_progress(args), "ingesting") as prog:
-        res = open_log(args.log, progress=prog, params=params or None, **kw)
+        res = open_log(args.log, progress=prog, **kw)
+    frame = select_time(res.frame, **time_range(args))
     out = Path(args.output) if args.output else Path(Path(args.log).stem + ".parquet")
-    save_frame(res.frame, out)
-    frame = res.frame
+    save_frame(frame, out)
     mr = res.mapping_report
     summary = {
         "output": str(out), "format": res.format, "mapping": res.preset_name, "notes": res.notes,

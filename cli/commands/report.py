@@ -12,7 +12,7 @@ from pathlib import Path
 from mares_logs.errors import InputError
 
 from ._common import add_fail_on, fail_on_code, print_json, want_progress
-from ._ingest_args import progress_bar
+from ._ingest_args import add_input_arguments, ingest_kwargs, progress_bar, time_range
 
 ORDER = 30
 
@@ -55,10 +55,6 @@ def register(sub) -> argparse.ArgumentParser:
                         "folder for a folder of logs (default: ./reports)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="worker processes for a folder of logs (default: all cores)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
-    p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--mapping", metavar="FILE",
-                   help="mapping TOML or built-in preset name (default: detected from the log)")
     p.add_argument("--compare", action="store_true",
                    help="also replay the dive on the vehicle model (as recorded, and reconfigured at the "
                         "detected fault) and show simulated versus recorded")
@@ -68,14 +64,17 @@ def register(sub) -> argparse.ArgumentParser:
                    help="report settings TOML: points per trace, gap factor, least share of the dive "
                         "judged before 'no fault' is claimed (default: the shipped report.toml)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_input_arguments(p)
     add_fail_on(p)
     p.set_defaults(func=run)
     return p
 
 
 def _opts(args) -> dict:
+    kw = ingest_kwargs(args)
     return {"vehicle": args.vehicle, "analysis": args.config, "mapping": args.mapping,
+            "format": kw["format"], "decoder_options": kw["decoder_options"], "params": kw["params"],
+            **time_range(args),
             "report_settings": args.report_config, "compare": args.compare, "diagnose": args.diagnose}
 
 

@@ -9,6 +9,7 @@ import sys
 from mares_logs.errors import ConfigError
 
 from ._common import print_json, want_progress
+from ._ingest_args import add_quiet
 
 # The writers' format lists, copied so that --help does not import the simulator (numpy,
 # numba); tests/test_cli_startup.py checks they equal mares_logs.sim.writers'.
@@ -48,6 +49,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--all", action="store_true",
                    help="regenerate every shipped sample (+ README.md) into DIR")
     p.add_argument("--summary", action="store_true", help="print the full summary (events, faults)")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
     p.set_defaults(func=run)
     return p

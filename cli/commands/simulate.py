@@ -11,6 +11,7 @@ from pathlib import Path
 from mares_logs.errors import ConfigError
 
 from ._common import print_json, want_progress
+from ._ingest_args import add_input_arguments, load_log, progress_bar
 
 ORDER = 25
 
@@ -51,7 +52,6 @@ def register(sub) -> argparse.ArgumentParser:
                    help="--mission: run the EKF + detector in the loop and switch controller on a fault")
     p.add_argument("--settle-s", type=float, default=30.0,
                    help="--mission: figures are computed from this long after the switch [s] (default 30)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
     p.add_argument("--config", metavar="FILE",
                    help="degraded-mode controller TOML (default: shipped controller_degraded.toml)")
     p.add_argument("--analysis", metavar="FILE", help="analysis TOML for the EKF/detector (default: shipped)")
@@ -60,17 +60,9 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="OUT.parquet",
                    help="write the simulated signals as a frame (what-if run: OUT.what_if.parquet)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_input_arguments(p, analysis_config=False)  # --config here is the degraded-mode controller TOML
     p.set_defaults(func=run)
     return p
-
-
-def _load_log(path: str):
-    from mares_logs.ingest import load_input
-
-    frame = load_input(path)
-    if not frame.meta.source_path:
-        frame = frame.with_meta(source_path=str(path))
-    return frame
 
 
 def _progress(args, desc: str):
@@ -117,7 +109,8 @@ def run(args) -> int:
     rcfg = load_replay_config(args.replay_config)
     if args.health:
         rcfg = replace(rcfg, replay=replace(rcfg.replay, health=args.health))
-    frame = _load_log(args.log)
+    with progress_bar(want_progress(args), "reading") as prog:
+        frame = load_log(args, args.log, prog)
     bar, progress = _progress(args, "EKF on the log")
     try:
         res = replay(frame, vp, args.controller or "as_recorded", what_if=args.what_if, rcfg=rcfg,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from ._common import print_json
+from ._ingest_args import add_quiet
 
 ORDER = 90
 
@@ -19,6 +20,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "the thruster configuration matrix B derived from the thruster list, and the trim thrust.",
     )
     p.add_argument("--vehicle", metavar="FILE|NAME", help="vehicle TOML file or shipped name (default: mares)")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
     return p

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ._common import print_json, want_progress
-from ._ingest_args import progress_bar
+from ._ingest_args import add_input_arguments, ingest_kwargs, progress_bar, time_range
 
 ORDER = 35
 
@@ -27,15 +27,11 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="OUT.rrd", help="recording file (default: LOGNAME.rrd here)")
     p.add_argument("--spawn", action="store_true",
                    help="open the recording in the rerun viewer (only where a display exists)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
-    p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--mapping", metavar="FILE",
-                   help="mapping TOML or built-in preset name (default: detected from the log)")
     p.add_argument("--compare", action="store_true",
                    help="also replay the dive on the vehicle model and record the simulated signals "
                         "below /sim (as recorded) and /sim_2 (what-if reconfiguration)")
     p.add_argument("--json", action="store_true", help="print the entity paths and sample counts as JSON")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_input_arguments(p)
     p.set_defaults(func=run)
     return p
 
@@ -48,8 +44,10 @@ def run(args) -> int:
     path = Path(args.log)
     out = Path(args.output) if args.output else Path.cwd() / f"{path.stem}.rrd"
     with progress_bar(want_progress(args), f"reading {path.name}") as progress:
+        kw = ingest_kwargs(args)
         inputs = analyze_log(path, vehicle=args.vehicle, analysis=args.config, mapping=args.mapping,
-                             compare=args.compare, progress=progress)
+                             format=kw["format"], decoder_options=kw["decoder_options"], params=kw["params"],
+                             **time_range(args), compare=args.compare, progress=progress)
     counts = write_recording(inputs, out)
     spawned = False
     if args.spawn:

@@ -271,13 +271,44 @@ def _gaps(t: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def select_raw_time(raw: RawLog, start=None, end=None) -> RawLog:
+    """The records of every table with ``start <= t - t0 <= end``, t0 the log's first record
+    (seconds, or ISO times when the log has absolute time: :func:`mares_logs.frame.parse_time`)."""
+    from dataclasses import replace
+
+    from ..frame import parse_time
+    from .raw import RawTable
+
+    if start in (None, "") and end in (None, ""):
+        return raw
+    firsts = [float(np.nanmin(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
+    if not firsts:
+        return raw
+    t0 = min(firsts)
+    unix0 = t0 if raw.clock == "unix" else raw.start_time_unix_s
+    lo, hi = parse_time(start, unix0, "--start"), parse_time(end, unix0, "--end")
+    lo = -np.inf if lo is None else lo
+    hi = np.inf if hi is None else hi
+    if not lo < hi:
+        raise InputError(f"--start {start} is not before --end {end}")
+    tables = {}
+    for name, t in raw.tables.items():
+        rel = t.t - t0
+        keep = (rel >= lo) & (rel <= hi)
+        tables[name] = RawTable(t.name, t.t[keep], {k: v[keep] for k, v in t.fields.items()},
+                                t.schema_name, t.encoding)
+    return replace(raw, tables=tables)
+
+
 def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | None = None,
                  decoder_options: dict[str, Any] | None = None, progress=None,
-                 max_fields: int = 40) -> dict[str, Any]:
-    """Everything ``mares-analyze info`` reports, as a JSON-ready dict (see README, "Ingest")."""
+                 max_fields: int = 40, start=None, end=None) -> dict[str, Any]:
+    """Everything ``mares-analyze info`` reports, as a JSON-ready dict (see README, "Ingest");
+    ``start``/``end`` keep the records between them (:func:`select_raw_time`)."""
     path = Path(path)
     raw, m, notes = decode_and_select(path, mapping=mapping, format=format,
                                       decoder_options=decoder_options, progress=progress)
+    raw = select_raw_time(raw, start, end)
     firsts = [float(np.nanmin(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
     lasts = [float(np.nanmax(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
     t0 = min(firsts) if firsts else None

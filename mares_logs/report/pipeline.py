@@ -21,18 +21,18 @@ from .inputs import ReportInputs, RunProvenance
 from .settings import load_report_settings
 
 
-def _ingest(path: Path, mapping, vehicle, progress):
-    from ..frame import load_frame
+def _ingest(path: Path, mapping, vehicle, progress, ingest=None, start=None, end=None):
+    from ..frame import load_frame, select_time
     from ..ingest import is_frame_file, open_log
 
     if is_frame_file(path):
         frame = load_frame(path)
-        return frame, dict(frame.meta.ingest_report)
-    res = open_log(path, mapping=mapping, vehicle=vehicle, progress=progress)
+        return select_time(frame, start, end), dict(frame.meta.ingest_report)
+    res = open_log(path, mapping=mapping, vehicle=vehicle, progress=progress, **(ingest or {}))
     rep = dict(res.frame.meta.ingest_report)
     rep.setdefault("notes", list(res.notes))
     rep["format"], rep["preset"] = res.format, res.preset_name
-    return res.frame, rep
+    return select_time(res.frame, start, end), rep
 
 
 def _stage(module: str, name: str, flag: str):
@@ -56,13 +56,17 @@ def _without_path(exc: Exception, path: Path) -> str:
 def analyze_log(path: str | Path, *, vehicle: str | Path | None = None, analysis: str | Path | None = None,
                 mapping: str | Path | None = None, report_settings: str | Path | None = None,
                 compare: bool = False, diagnose: bool = False, progress=None,
-                command: str = "") -> ReportInputs:
+                command: str = "", format: str | None = None, decoder_options: dict | None = None,
+                params: dict | None = None, start: str | float | None = None,
+                end: str | float | None = None) -> ReportInputs:
     """Ingest ``path`` and run fault detection on it; return the report's inputs.
 
     ``compare``: also replay the dive on the vehicle model (as recorded, and the what-if
     reconfiguration at the detected fault) and compare it with the recording
     (``mares_logs.analysis.replay``); ``diagnose``: also run the model-error diagnosis
-    (``mares_logs.analysis.diagnose``).
+    (``mares_logs.analysis.diagnose``). ``format``, ``decoder_options`` and ``params`` go to
+    :func:`~mares_logs.ingest.open_log`; ``start``/``end`` cut the frame
+    (:func:`~mares_logs.frame.select_time`).
 
     Input errors (missing file, unreadable or corrupted log, bad configuration) are
     raised as :class:`~mares_logs.errors.InputError`. A log without the channels fault
@@ -82,7 +86,8 @@ def analyze_log(path: str | Path, *, vehicle: str | Path | None = None, analysis
     vp = load_vehicle(vehicle)
     cfg = load_analysis_config(analysis)
     settings = load_report_settings(report_settings)
-    frame, ingest_report = _ingest(path, mapping, vp, progress)
+    ingest = {"format": format, "decoder_options": decoder_options, "params": params}
+    frame, ingest_report = _ingest(path, mapping, vp, progress, ingest, start, end)
     fdi = None
     skipped = ""
     try:
