@@ -56,7 +56,8 @@ def test_quiet_accepted_everywhere(cmd):
 def test_error_messages_suggest_only_accepted_options(cmd, tmp_path):
     bad = tmp_path / "garbage.dat"
     bad.write_bytes(bytes(range(256)) * 3)
-    argv = [cmd, str(bad)] + (["-o", str(tmp_path / "out")] if cmd in ("ingest", "report", "view") else [])
+    outs = {"ingest": "out.parquet", "report": "out.html", "view": "out.rrd"}
+    argv = [cmd, str(bad)] + (["-o", str(tmp_path / outs[cmd])] if cmd in outs else [])
     code, _, err = _run(argv)
     assert code == 2 and err.count("\n") == 1, err
     suggested = set(re.findall(r"(?<![\w-])--[a-z][a-z-]+", err))

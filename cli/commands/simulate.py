@@ -58,7 +58,8 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--replay-config", metavar="FILE",
                    help="replay/compare TOML (default: shipped replay.toml)")
     p.add_argument("-o", "--output", metavar="OUT.parquet",
-                   help="write the simulated signals as a frame (what-if run: OUT.what_if.parquet)")
+                   help="write the simulated signals as a frame, .parquet or .csv by extension "
+                        "(what-if run: OUT.what_if.parquet)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     add_input_arguments(p, analysis_config=False)  # --config here is the degraded-mode controller TOML
     p.set_defaults(func=run)
@@ -80,9 +81,9 @@ def _progress(args, desc: str):
 
 
 def _write(frame, path: Path) -> None:
-    from mares_logs.frame import save_frame
+    from mares_logs.frame import write_frame
 
-    save_frame(frame, path)
+    write_frame(frame, path)  # .parquet or .csv, by extension
 
 
 def run(args) -> int:
@@ -97,6 +98,10 @@ def run(args) -> int:
     degraded = load_degraded_config(args.config, model=mdl)
     analysis = load_analysis_config(args.analysis)
     out = Path(args.output) if args.output else None
+    if out is not None:
+        from mares_logs.frame import output_format
+
+        output_format(out)  # refuse an unknown extension before simulating
     if args.mission:
         return _run_mission(args, vp, mdl, degraded, analysis, out)
     if args.reconfigure:

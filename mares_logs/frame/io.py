@@ -1,4 +1,5 @@
-"""Parquet storage of frames, with units and provenance in the file's metadata."""
+"""Parquet storage of frames, with units and provenance in the file's metadata; CSV export with
+the units in the header; the output format chosen by the file's extension."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
+from ..errors import InputError
 from ..parquet_meta import read_with_meta
-from .columns import COLUMN_BY_NAME
+from .columns import COLUMN_BY_NAME, family_of
 from .core import Frame, FrameMeta, empty_events
 from .validate import validate
 
@@ -59,3 +61,46 @@ def load_frame(path: str | Path, *, check: bool = True) -> Frame:
     if check:
         validate(frame)
     return frame
+
+
+FRAME_OUTPUTS = (".parquet", ".csv")
+
+
+def output_format(path: str | Path, allowed: tuple[str, ...] = FRAME_OUTPUTS) -> str:
+    """The output format of ``path`` by its extension ("parquet", "csv"); any other extension
+    is an :class:`~mares_logs.errors.InputError` (never a Parquet file under a .csv name)."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in allowed:
+        raise InputError(f"{path}: unknown output extension '{suffix or '(none)'}'; "
+                         f"use {' or '.join(allowed)}")
+    return suffix[1:]
+
+
+def column_unit(name: str) -> str:
+    """The unit of a frame column for a CSV header ("" for text and unknown columns)."""
+    col = COLUMN_BY_NAME.get(name)
+    if col is None:
+        fam = family_of(name)
+        col = fam[0].column(fam[1]) if fam is not None else None
+    if col is None or not col.unit:
+        return ""
+    return "native" if col.unit.startswith("log native") else col.unit
+
+
+def csv_header(name: str, unit: str) -> str:
+    return f"{name} [{unit}]" if unit else name
+
+
+def save_frame_csv(frame: Frame, path: str | Path) -> Path:
+    """The frame's data as CSV, one row per sample time, header ``name [unit]`` (``depth_m [m]``);
+    empty cells where a signal was not sampled. Events and provenance stay in the Parquet form."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = frame.data.rename(columns={c: csv_header(c, column_unit(c)) for c in frame.data.columns})
+    data.to_csv(path, index=False, float_format=None)
+    return path
+
+
+def write_frame(frame: Frame, path: str | Path) -> Path:
+    """Save ``frame`` as Parquet or CSV, by the extension of ``path`` (:func:`output_format`)."""
+    return save_frame_csv(frame, path) if output_format(path) == "csv" else save_frame(frame, path)

@@ -281,10 +281,9 @@ def select_raw_time(raw: RawLog, start=None, end=None) -> RawLog:
 
     if start in (None, "") and end in (None, ""):
         return raw
-    firsts = [float(np.nanmin(t.t)) for t in raw.tables.values() if np.isfinite(t.t).any()]
-    if not firsts:
+    t0 = raw.time_origin()
+    if t0 is None:
         return raw
-    t0 = min(firsts)
     unix0 = t0 if raw.clock == "unix" else raw.start_time_unix_s
     lo, hi = parse_time(start, unix0, "--start"), parse_time(end, unix0, "--end")
     lo = -np.inf if lo is None else lo
@@ -297,7 +296,7 @@ def select_raw_time(raw: RawLog, start=None, end=None) -> RawLog:
         keep = (rel >= lo) & (rel <= hi)
         tables[name] = RawTable(t.name, t.t[keep], {k: v[keep] for k, v in t.fields.items()},
                                 t.schema_name, t.encoding)
-    return replace(raw, tables=tables)
+    return replace(raw, tables=tables, metadata={**raw.metadata, "time_origin": t0})
 
 
 def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | None = None,

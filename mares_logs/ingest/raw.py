@@ -85,6 +85,14 @@ class RawLog:
     def table(self, name: str) -> RawTable | None:
         return self.tables.get(name)
 
+    def time_origin(self) -> float | None:
+        """The clock value of the log's first record (``t_s = 0``); kept in ``metadata`` when
+        the tables were cut to a time range, so cut and whole logs share one time axis."""
+        if "time_origin" in self.metadata:
+            return float(self.metadata["time_origin"])
+        firsts = [float(np.nanmin(t.t)) for t in self.tables.values() if np.isfinite(t.t).any()]
+        return min(firsts) if firsts else None
+
 
 class Decoder:
     """A log-format decoder (bytes -> :class:`RawLog`). One instance per format, in
