@@ -84,6 +84,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("mares-analyze: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. '| head': the reader left; no message, no flush error at exit
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_ANALYSIS
     except Exception as exc:  # a bug: still one line unless --verbose
         if getattr(args, "verbose", False):
             traceback.print_exc()
