@@ -32,8 +32,21 @@ def _clean(o: Any):
     return o
 
 
-def print_json(obj: Any) -> None:
-    """Strict JSON on stdout (NaN/inf become null)."""
+# Every --json output is an object that starts with "schema" (mares-analyze.COMMAND[.VARIANT]) and
+# "schema_version"; bump JSON_SCHEMA_VERSION when a key is renamed or removed or changes meaning
+# (adding keys does not); schemas/cli/*.schema.json describe the envelopes (README "JSON output").
+JSON_SCHEMA_VERSION = 1
+
+
+def print_json(obj: Any, schema: str) -> None:
+    """Strict JSON on stdout (NaN/inf become null), as an object with ``schema`` and
+    ``schema_version`` first; a list is given under ``items``."""
+    body = obj if isinstance(obj, dict) else {"items": obj}
+    head = {"schema": f"mares-analyze.{schema}", "schema_version": JSON_SCHEMA_VERSION}
+    clash = head.keys() & body.keys()
+    if clash:
+        raise RuntimeError(f"--json output of {schema} has its own {sorted(clash)}")
+    obj = {**head, **body}
     text = json.dumps(_clean(json.loads(json.dumps(obj, default=_default))), indent=2, ensure_ascii=False)
     sys.stdout.write(text + "\n")
 

@@ -68,7 +68,7 @@ def run(args) -> int:
     if args.json:
         d = diag.to_dict()
         d["corrected_vehicle_file"] = str(written) if written else None
-        print_json(d)
+        print_json(d, "diagnose")
     else:
         print("\n".join(diag.summary_lines()))
         if written:

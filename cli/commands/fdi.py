@@ -62,7 +62,7 @@ def run(args) -> int:
     if args.json:
         out = res.to_dict()
         out["trace_path"] = args.trace
-        print_json(out)
+        print_json(out, "fdi")
     else:
         print(format_summary(res))
         if args.trace:

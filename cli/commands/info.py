@@ -44,7 +44,7 @@ def run(args) -> int:
     if args.json:
         if not args.params and "parameters" in d:  # the full list only when asked for
             d["parameters"] = {k: v for k, v in d["parameters"].items() if k != "values"}
-        print_json(d)
+        print_json(d, "info")
         return 0
     n = args.max_tables
     start = ""

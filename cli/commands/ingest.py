@@ -63,7 +63,7 @@ def run(args) -> int:
         "time": frame.meta.ingest_report.get("time_totals", {}),
     }
     if args.json:
-        print_json(summary)
+        print_json(summary, "ingest")
         return 0
     for note in res.notes:
         print(note)
@@ -103,7 +103,8 @@ def _raw(args) -> int:
     raw = select_raw_time(raw, **time_range(args))
     path, rows = write_raw_table(raw, args.raw, out)
     if args.json:
-        print_json({"output": str(path), "table": args.raw, "rows": rows, "format": raw.format, "notes": notes})
+        print_json({"output": str(path), "table": args.raw, "rows": rows, "format": raw.format, "notes": notes},
+                   "ingest.raw")
     else:
         print(f"wrote {path}: {rows} rows of {args.raw} ({raw.format})")
     return 0

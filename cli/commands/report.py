@@ -93,7 +93,7 @@ def _one(args, path: Path) -> int:
     summary = write_report(inputs, out)
     t2 = time.perf_counter()
     if args.json:
-        print_json({**summary.to_dict(), "analysis_s": t1 - t0, "write_s": t2 - t1})
+        print_json({**summary.to_dict(), "analysis_s": t1 - t0, "write_s": t2 - t1}, "report")
     else:
         print(f"{summary.headline}")
         print(f"wrote {out} (analysis {t1 - t0:.1f} s, report {t2 - t1:.1f} s)")
@@ -124,7 +124,7 @@ def _many(args, root: Path) -> int:
         if bar is not None:
             bar.close()
     if args.json:
-        print_json(res.to_dict())
+        print_json(res.to_dict(), "report.fleet")
     else:
         for e in res.entries:
             line = e.summary.get("headline", "") if e.ok else f"could not be read: {e.error}"

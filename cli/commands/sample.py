@@ -108,7 +108,7 @@ def run(args) -> int:
             m = load_rov_mission(path)
             rows.append({"name": name, "duration_s": m.duration_s, "description": m.description})
         if args.json:
-            print_json(rows)
+            print_json(rows, "sample.list")
         else:
             for r in rows:
                 print(f"{r['name']:<26} {r['duration_s']:>6.0f} s  {r['description']}")
@@ -125,7 +125,7 @@ def run(args) -> int:
                                   if show else None)
         summaries = [o.summary for o in outs]
         if args.json:
-            print_json(summaries)
+            print_json(summaries, "sample.all")
         else:
             for s in summaries:
                 _print_human(s, args.summary)
@@ -155,7 +155,7 @@ def run(args) -> int:
     if bar is not None:
         bar.close()
     if args.json:
-        print_json(out.summary)
+        print_json(out.summary, "sample")
     else:
         _print_human(out.summary, args.summary)
     return 0

@@ -132,7 +132,7 @@ def run(args) -> int:
             _write(res.what_if.simulated, p2)
             written["what_if"] = str(p2)
     if args.json:
-        print_json({**res.to_dict(), "written": written})
+        print_json({**res.to_dict(), "written": written}, "simulate.replay")
     else:
         print(res.summary())
         for k, v in written.items():
@@ -176,7 +176,7 @@ def _run_mission(args, vp, mdl, degraded, analysis, out) -> int:
     if out is not None:
         _write(res.frame, out)
     if args.json:
-        print_json({**fig.to_dict(), "written": str(out) if out else None})
+        print_json({**fig.to_dict(), "written": str(out) if out else None}, "simulate.mission")
     else:
         print(fig.summary())
         if out is not None:

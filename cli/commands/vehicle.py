@@ -53,7 +53,7 @@ def run(args) -> int:
         eff = pitch_effectiveness(VerticalModel.from_params(vp))
         out["pitch_effectiveness_rad_s2_per_n"] = {"stern": eff[0], "bow": eff[1]}
     if args.json:
-        print_json(out)
+        print_json(out, "vehicle")
         return 0
     print(f"vehicle: {vp.name}  ({vp.source})")
     print(f"modelled DOFs: {', '.join(vp.dofs)}; thrusters: {', '.join(vp.thruster_names)}")

@@ -61,7 +61,7 @@ def run(args) -> int:
     if args.json:
         print_json({"recording": str(out), "entities": counts, "spawned": spawned,
                     "analysis_skipped": inputs.analysis_skipped, "status": v.status, "headline": v.headline,
-                    "model_mismatch": v.model_mismatch, "model_fit": v.model_fit})
+                    "model_mismatch": v.model_mismatch, "model_fit": v.model_fit}, "view")
         return 0
     print(v.headline)
     if inputs.analysis_skipped:
