@@ -115,6 +115,15 @@ def test_fleet_index_sorts_and_links(tmp_path, browser):
     assert all((tmp_path / "out" / Path(h).name).exists() for h in hrefs) and len(hrefs) == 2
     assert "c_broken.tlog" in browser.evaluate("document.getElementById('failed').innerText")
     browser.screenshot(ARTIFACTS / "fleet-index-1280.png")
+    # the fleet's reports load the one plotly.js beside the index and still draw every plot
+    report = tmp_path / "out" / "b_fault.parquet.html"
+    assert "<script src='plotly.min.js'>" in report.read_text()
+    browser.errors.clear()
+    browser.open(report.as_uri())
+    browser.wait_for("window.__report && window.__report.done === true")
+    status = browser.evaluate(PLOT_STATUS)
+    assert browser.errors == [], browser.errors
+    assert status and all(s["drawn"] and s["traces"] == s["expected"] for s in status), status
 
 
 @pytest.mark.browser

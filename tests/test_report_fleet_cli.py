@@ -88,3 +88,21 @@ def test_view_spawn_without_a_display_writes_the_file_and_says_so(logs, tmp_path
     assert out.stat().st_size > 10_000
     assert "no display" in cap.err and str(out) in cap.err
     assert "entities" in cap.out
+
+
+def test_fleet_reports_share_one_plotly_js_single_reports_inline_it(logs, tmp_path, capsys):
+    """A fleet of reports does not carry plotly.js (4.8 MB) once per report; one report stays
+    self-contained (opens offline from an e-mail)."""
+    out = tmp_path / "fleet"
+    assert main(["report", str(logs), "-o", str(out), "--jobs", "1", "--quiet"]) in (0, 2)
+    js = out / "plotly.min.js"
+    assert js.stat().st_size > 1_000_000
+    reports = [p for p in out.glob("*.html") if p.name != "index.html"]
+    assert reports
+    for r in reports:
+        text = r.read_text()
+        assert "<script src='plotly.min.js'>" in text and len(text) < js.stat().st_size / 2
+    single = tmp_path / "one.html"
+    assert main(["report", str(logs / "bow_dead.parquet"), "-o", str(single), "--quiet"]) == 0
+    text = single.read_text()
+    assert "src='plotly.min.js'" not in text and len(text) > js.stat().st_size

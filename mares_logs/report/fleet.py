@@ -99,7 +99,7 @@ def _one(log: str, out: str, opts: dict[str, Any]) -> FleetEntry:
     entry = FleetEntry(log=log, report=Path(out).name)
     try:
         inputs = analyze_log(log, **opts)
-        entry.summary = write_report(inputs, out).to_dict()
+        entry.summary = write_report(inputs, out, plotly_src=templates.PLOTLY_FILE).to_dict()
     except MaresError as exc:
         entry.error, entry.report = str(exc), ""
     except Exception as exc:  # a bug in a stage must not stop the other logs
@@ -115,7 +115,9 @@ def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | 
 
     ``jobs``: worker processes (default ``os.cpu_count()``; 1 runs in this process).
     ``opts`` go to :func:`~mares_logs.report.pipeline.analyze_log` (vehicle, analysis, mapping).
-    ``on_done(entry)`` is called as each log finishes (progress bars).
+    ``on_done(entry)`` is called as each log finishes (progress bars). The reports share one
+    plotly.js (``out_dir/plotly.min.js``) instead of inlining 4.8 MB each: keep it beside them
+    when moving the folder.
     """
     logs = [Path(p) for p in logs]
     out_dir = Path(out_dir)
@@ -123,6 +125,8 @@ def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | 
     root = Path(root) if root is not None else (logs[0].parent if logs else out_dir)
     jobs = max(1, jobs or os.cpu_count() or 1)
     tasks = [(str(p), str(out_dir / report_name(p, root))) for p in logs]
+    if tasks:
+        templates.write_plotly_js(out_dir)  # one copy for all reports (they sit beside it)
     entries: list[FleetEntry] = []
     if jobs == 1 or len(tasks) <= 1:
         for log, out in tasks:

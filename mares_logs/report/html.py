@@ -76,7 +76,7 @@ def _timeseries_rows(inputs: ReportInputs, det, trusted: bool = True) -> list[pl
     return [r for r in rows if r is not None]
 
 
-def _build(inputs: ReportInputs) -> tuple[str, Verdict, dict[str, Any]]:
+def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Verdict, dict[str, Any]]:
     frame = inputs.frame
     det = detection_view(inputs.detection) if inputs.detection is not None else None
     v = inputs_verdict(inputs)
@@ -136,15 +136,15 @@ def _build(inputs: ReportInputs) -> tuple[str, Verdict, dict[str, Any]]:
     header = (f"<h1>Post-dive report: {escape(name)}</h1>"
               f"<span class='sub'>{escape(summ['vehicle'])} · {escape(start)}"
               f" · mares-logs {escape(inputs.provenance.tool_version)}</span>")
-    html = templates.page(f"{escape(name)}: {escape(v.headline)}", header, "".join(body))
+    html = templates.page(f"{escape(name)}: {escape(v.headline)}", header, "".join(body), plotly_src=plotly_src)
     return html, v, summ
 
 
-def _built(inputs: ReportInputs, max_points: int | None):
+def _built(inputs: ReportInputs, max_points: int | None, plotly_src: str | None = None):
     tokens = (plots.MAX_POINTS.set(max_points or inputs.settings.max_points),
               plots.GAP_FACTOR.set(inputs.settings.gap_factor))
     try:
-        return _build(inputs)
+        return _build(inputs, plotly_src)
     finally:
         plots.GAP_FACTOR.reset(tokens[1])
         plots.MAX_POINTS.reset(tokens[0])
@@ -156,18 +156,20 @@ def render(inputs: ReportInputs, *, max_points: int | None = None) -> str:
     return _built(inputs, max_points)[0]
 
 
-def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | None = None) -> ReportSummary:
+def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | None = None,
+                 plotly_src: str | None = None) -> ReportSummary:
     """Write the report to ``path`` (parents created); return what the fleet index shows.
 
     ``max_points``: points per drawn trace (min/max per bucket, display only); default
-    ``inputs.settings.max_points``."""
+    ``inputs.settings.max_points``. ``plotly_src``: load plotly.js from this (relative) file
+    instead of inlining it (the fleet's shared copy); default self-contained."""
     path = Path(path)
     if not inputs.provenance.created_utc:
         from dataclasses import replace
 
         inputs.provenance = replace(inputs.provenance,
                                     created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S"))
-    html, v, summ = _built(inputs, max_points)
+    html, v, summ = _built(inputs, max_points, plotly_src)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(html, encoding="utf-8")
     return ReportSummary(path=str(path), name=inputs.name, start_utc=summ["start_utc"],

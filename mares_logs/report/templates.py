@@ -7,6 +7,7 @@ an e-mail attachment. plotly.js comes from the installed ``plotly`` package.
 from __future__ import annotations
 
 from functools import lru_cache
+from pathlib import Path
 
 CSS = """
 :root { --fault:#b00020; --ok:#1b7f3b; --und:#a86400; --mismatch:#e08a00; --none:#555; --line:#ddd; }
@@ -128,8 +129,26 @@ def plotly_js() -> str:
     return get_plotlyjs().replace("</script", "<\\/script")
 
 
-def page(title: str, header_html: str, body_html: str, *, with_plotly: bool = True) -> str:
-    scripts = f"<script>{plotly_js()}</script><script>{JS}</script>" if with_plotly else ""
+PLOTLY_FILE = "plotly.min.js"  # the shared copy beside a fleet index (write_plotly_js)
+
+
+def write_plotly_js(folder) -> Path:
+    """Write the plotly.js bundle once into ``folder`` for reports that refer to it."""
+    from plotly.offline import get_plotlyjs
+
+    path = Path(folder) / PLOTLY_FILE
+    text = get_plotlyjs()
+    if not path.exists() or path.stat().st_size != len(text.encode("utf-8")):
+        path.write_text(text, encoding="utf-8")
+    return path
+
+
+def page(title: str, header_html: str, body_html: str, *, with_plotly: bool = True,
+         plotly_src: str | None = None) -> str:
+    """The HTML page; plotly.js inline (self-contained), or from ``plotly_src`` (a file next to the
+    page, shared by the reports of a fleet) when given."""
+    plotly = f"<script src='{plotly_src}'></script>" if plotly_src else f"<script>{plotly_js()}</script>"
+    scripts = f"{plotly}<script>{JS}</script>" if with_plotly else ""
     return ("<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>"
             "<meta name='viewport' content='width=device-width, initial-scale=1'>"
             f"<title>{title}</title><style>{CSS}</style></head><body>"
