@@ -86,6 +86,10 @@ def main() -> None:
         full = Path(d) / "full.html"
         t_full = _best(lambda: write_report(inputs, full, max_points=10 * n), 1)
         size_full = full.stat().st_size
+        # a fleet's report: plotly.js in the shared plotly.min.js beside the index, not inline
+        fleet = Path(d) / "fleet.html"
+        write_report(inputs, fleet, plotly_src="plotly.min.js")
+        size_fleet = fleet.stat().st_size
         draw = _draw_times([out, full])
         rrd = Path(d) / "dive.rrd"
         t_rrd = _best(lambda: write_recording(inputs, rrd), args.repeat)
@@ -94,6 +98,8 @@ def main() -> None:
     print(f"HTML report, decimated for display (<= {pts} pts/trace): {t_report:.2f} s, {size / 1e6:.1f} MB")
     print(f"HTML report, every sample drawn (peer):           {t_full:.2f} s, {size_full / 1e6:.1f} MB")
     print(f"ratio peer / decimated: time {t_full / t_report:.1f}x, size {size_full / size:.1f}x")
+    print(f"size per report in a fleet (report DIR: shared plotly.min.js, 4.8 MB once): {size_fleet / 1e6:.2f} MB"
+          f" (self-contained: {size / 1e6:.2f} MB)")
     if draw:
         print(f"headless Chromium (warm), load + draw every plot: decimated {draw[0]:.2f} s, "
               f"every sample {draw[1]:.2f} s "
