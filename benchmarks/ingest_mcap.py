@@ -11,7 +11,8 @@ this process, alternately:
   ingest, producing a validated frame), and the decoder alone.
 
 Prints best-of-N wall times, messages/s and the ratio ours/peer (> 1 means faster),
-and the peak memory of one ingest (tracemalloc, a separate untimed pass; numpy buffers
+the same as whole processes (``mares-analyze ingest LOG -o frame.parquet`` against the peer
+loop as a script; target >= 3x), and the peak memory of one ingest (tracemalloc, a separate untimed pass; numpy buffers
 are traced) and the process's peak RSS.
 
     python benchmarks/ingest_mcap.py [--minutes 60] [--repeat 3] [--keep FILE]
@@ -109,6 +110,15 @@ def peer_loop(path: Path) -> int:
     return n
 
 
+PEER_SCRIPT = """
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as fh:
+    for _schema, _channel, message in make_reader(fh).iter_messages():
+        json.loads(message.data)
+"""
+
+
 def ours_ingest(path: Path) -> int:
     from mares_logs.ingest import open_log
 
@@ -181,6 +191,10 @@ def main(argv=None) -> int:
     print(f"  peak memory of one ingest: {peak / 1e6:.0f} MB traced (tracemalloc), "
           f"{alone_mb:.0f} MB peak RSS "
           f"of a fresh process doing only the ingest; this benchmark process's peak RSS {rss_mb:.0f} MB")
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _whole_process import compare
+
+    compare(path, PEER_SCRIPT, args.repeat, 3.0, "mcap iter_messages + json.loads script")
     if tmp is not None:
         tmp.cleanup()
     return 0

@@ -10,8 +10,9 @@ about 540,000 messages), then times
 (c) full ingest to a standard frame via ``mares_logs.ingest.open_log`` when the mapping
     engine is present,
 
-prints throughput and the ratio (a)/(b) (target >= 5x), checks that (b) equals pymavlink
-field for field, and measures the decoder's peak memory (target < 500 MB) in a child
+prints throughput and the ratio (a)/(b) (target >= 5x), then (d) the same as whole processes:
+``mares-analyze ingest LOG -o frame.parquet`` against a pymavlink script (target >= 10x),
+checks that (b) equals pymavlink field for field, and measures the decoder's peak memory (target < 500 MB) in a child
 process (``ru_maxrss``, so the pymavlink run does not count).
 
     python benchmarks/ingest_tlog.py            # 1 hour (about a minute in total)
@@ -95,6 +96,15 @@ def pymavlink_loop(path: Path) -> int:
     return n
 
 
+PEER_SCRIPT = """
+import sys
+from pymavlink import mavutil
+conn = mavutil.mavlink_connection(sys.argv[1], dialect="ardupilotmega")
+while conn.recv_match() is not None:
+    pass
+"""
+
+
 def _child_decode(path: str, full: bool, q) -> None:
     from mares_logs.ingest.tlog import decode_tlog
 
@@ -156,6 +166,7 @@ def main(argv=None) -> int:
     ap.add_argument("--minutes", type=float, default=60.0, help="log duration (default 60)")
     ap.add_argument("--keep", type=Path, help="write the log here and keep it")
     ap.add_argument("--no-check", action="store_true", help="skip the field-for-field check")
+    ap.add_argument("--repeat", type=int, default=1, help="whole-process runs per contender (best kept)")
     args = ap.parse_args(argv)
 
     tmp = None
@@ -212,6 +223,11 @@ def main(argv=None) -> int:
               f"({time.perf_counter() - t:.1f} s)")
     if n_ref != n_pk:
         print(f"WARNING: pymavlink read {n_ref} messages, {n_pk} were written")
+    # (d) whole processes, as a user runs them (interpreter start and imports included)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from _whole_process import compare
+
+    compare(path, PEER_SCRIPT, args.repeat, 10.0, "pymavlink recv_match script")
     if tmp:
         tmp.cleanup()
     return 0
