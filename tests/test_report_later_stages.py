@@ -41,17 +41,3 @@ def test_report_diagnose_renders_the_findings():
     assert "No model-error diagnosis was run" not in section
 
 
-def test_missing_stage_is_a_one_line_input_error(monkeypatch, tmp_path, capsys):
-    import importlib
-
-    real = importlib.import_module
-
-    def no_replay(name, *a, **k):
-        if name == "mares_logs.analysis.replay":
-            raise ImportError(name)
-        return real(name, *a, **k)
-
-    monkeypatch.setattr(importlib, "import_module", no_replay)
-    assert main(["report", str(SAMPLE), "-o", str(tmp_path / "x.html"), "--compare"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--compare" in err[0] and "mares_logs.analysis.replay" in err[0]

@@ -94,8 +94,6 @@ def decode_and_select(path: str | Path, *, mapping=None, format: str | None = No
     """
     path = Path(path)
     decoder = registry.decoder_by_name(format) if format else registry.detect(path)
-    if not registry.available(decoder):
-        decoder.decode(path)  # raises "not available in this build"
     notes = [f"format: {decoder.name}" + (" (given)" if format else " (detected from content)")]
     user_opts = dict(decoder_options or {})
     m = _as_mapping(mapping)

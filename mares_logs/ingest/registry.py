@@ -1,10 +1,4 @@
-"""Which decoders exist, and format detection by content (extension as a tie-breaker).
-
-A decoder module that is not part of this build (the MAVLink decoders land separately)
-is replaced by a placeholder that still recognises its files, so that such a file gets
-a clear "not available in this build" error instead of "unknown format". Only a module
-that is itself missing degrades this way; any other import error propagates.
-"""
+"""Which decoders exist, and format detection by content (extension as a tie-breaker)."""
 
 from __future__ import annotations
 
@@ -22,45 +16,12 @@ DECODER_MODULES = (
 )
 
 
-class UnavailableDecoder(Decoder):
-    """Stands in for a decoder module missing from this build: recognises, never decodes."""
-
-    def __init__(self, name: str, extensions: tuple[str, ...], magic: tuple[bytes, ...], module: str):
-        self.name, self.extensions, self._magic, self.module = name, extensions, magic, module
-
-    def sniff(self, path: Path, head: bytes) -> bool:
-        if path.suffix.lower() in self.extensions:
-            return True
-        return any(head.startswith(m) for m in self._magic)
-
-    def decode(self, path, options=None, progress=None):
-        raise LogFormatError(f"{path}: {self.name} support not available in this build "
-                             f"(module {self.module} is missing)")
-
-
-#: What a missing module would have handled (name, extensions, leading bytes).
-_PLACEHOLDERS = {
-    "mares_logs.ingest.dataflash": ("dataflash", (".bin", ".log"), (b"\xa3\x95",)),
-    "mares_logs.ingest.tlog": ("tlog", (".tlog",), ()),
-}
-
-
 def _load(module: str) -> Decoder:
-    try:
-        return importlib.import_module(module).DECODER
-    except ModuleNotFoundError as exc:
-        if exc.name != module or module not in _PLACEHOLDERS:
-            raise
-        name, exts, magic = _PLACEHOLDERS[module]
-        return UnavailableDecoder(name, exts, magic, module)
+    return importlib.import_module(module).DECODER
 
 
 def decoders() -> list[Decoder]:
     return [_load(name) for name in DECODER_MODULES]
-
-
-def available(decoder: Decoder) -> bool:
-    return not isinstance(decoder, UnavailableDecoder)
 
 
 def decoder_by_name(name: str) -> Decoder:
@@ -84,11 +45,7 @@ def detect(path: str | Path) -> Decoder:
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None
     if not head:
         raise LogFormatError(f"{path}: file is empty")
-    found = decoders()
-    # real decoders sniff by content first; placeholders only claim what nothing else does
-    matches = [d for d in found if available(d) and d.sniff(path, head)]
-    if not matches:
-        matches = [d for d in found if not available(d) and d.sniff(path, head)]
+    matches = [d for d in decoders() if d.sniff(path, head)]
     if not matches:
         raise LogFormatError(f"{path}: not a recognised log format (expected MCAP, MAVLink .tlog or "
                              "DataFlash .bin; use --format to force one)")

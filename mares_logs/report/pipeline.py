@@ -11,12 +11,11 @@ a log that cannot be analysed still gets a report that says why.
 from __future__ import annotations
 
 import datetime as _dt
-import importlib
 from pathlib import Path
 from typing import Any
 
 from .. import config as _config
-from ..errors import AnalysisError, InputError, MissingChannelError
+from ..errors import AnalysisError, MissingChannelError
 from .inputs import ReportInputs, RunProvenance
 from .settings import load_report_settings
 
@@ -33,15 +32,6 @@ def _ingest(path: Path, mapping, vehicle, progress, ingest=None, start=None, end
     rep.setdefault("notes", list(res.notes))
     rep["format"], rep["preset"] = res.format, res.preset_name
     return select_time(res.frame, start, end), rep
-
-
-def _stage(module: str, name: str, flag: str):
-    """A later stage's entry point, or an InputError saying this build does not have it."""
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError):
-        raise InputError(f"{flag}: this installation has no {module}.{name} (that stage is not part of "
-                         "this build)") from None
 
 
 def _without_path(exc: Exception, path: Path) -> str:
@@ -80,9 +70,11 @@ def analyze_log(path: str | Path, *, vehicle: str | Path | None = None, analysis
     from ..vehicle import load_vehicle
 
     path = Path(path)
-    # later stages first: a missing one is an input error before any work is done
-    replay = _stage("mares_logs.analysis.replay", "replay", "--compare") if compare else None
-    run_diagnosis = _stage("mares_logs.analysis.diagnose", "diagnose", "--diagnose") if diagnose else None
+    replay = run_diagnosis = None
+    if compare:
+        from ..analysis.replay import replay
+    if diagnose:
+        from ..analysis.diagnose import diagnose as run_diagnosis
     vp = load_vehicle(vehicle)
     cfg = load_analysis_config(analysis)
     settings = load_report_settings(report_settings)
