@@ -39,5 +39,3 @@ def test_report_diagnose_renders_the_findings():
     html = render(inputs)
     section = html[html.index("id='diagnosis'"):html.index("id='log-events'")]
     assert "No model-error diagnosis was run" not in section
-
-
