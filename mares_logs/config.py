@@ -150,10 +150,26 @@ def config_hash(obj: Any) -> str:
     return hashlib.sha256(blob).hexdigest()[:12]
 
 
-def load(cls: type[T], path: str | Path) -> T:
+def load(cls: type[T], path: str | Path | None, *, default_file: str | None = None, record_source: bool = False,
+         edit: Any = None) -> T:
+    """Load ``cls`` from a TOML file: strict keys and types, errors as one
+    :class:`~mares_logs.errors.ConfigError` line starting with the file's path.
+
+    ``path`` None: the shipped ``default_file`` (:func:`packaged_data`). ``record_source``: set the
+    ``source`` key to the file's path unless the file sets it. ``edit(data) -> data`` changes the
+    table before it is checked (e.g. command-line overrides)."""
+    if path is None:
+        if default_file is None:
+            raise TypeError("config.load: give a path or a default_file")
+        path = packaged_data(default_file)
     path = Path(path)
+    data = dict(read_toml(path))
+    if edit is not None:
+        data = edit(data)
+    if record_source:
+        data.setdefault("source", str(path))
     try:
-        return from_dict(cls, read_toml(path), where=str(path))
+        return from_dict(cls, data, where=str(path))
     except ConfigError as exc:
         msg = str(exc)
         raise ConfigError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None

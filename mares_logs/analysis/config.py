@@ -12,7 +12,6 @@ from pathlib import Path
 
 from .. import config
 from ..config import require_positive
-from ..errors import ConfigError
 
 DEFAULT_DIAGNOSE_FILE = "diagnose.toml"
 
@@ -156,10 +155,4 @@ class DiagnoseConfig:
 
 def load_diagnose_config(path: str | Path | None = None) -> DiagnoseConfig:
     """Load a diagnosis tuning file (default: the shipped ``mares_logs/data/diagnose.toml``)."""
-    p = Path(path) if path is not None else config.packaged_data(DEFAULT_DIAGNOSE_FILE)
-    data = config.read_toml(p)
-    data.setdefault("source", str(p))
-    try:
-        return config.from_dict(DiagnoseConfig, data, where=str(p))
-    except ConfigError as exc:
-        raise ConfigError(str(exc) if str(exc).startswith(str(p)) else f"{p}: {exc}") from None
+    return config.load(DiagnoseConfig, path, default_file=DEFAULT_DIAGNOSE_FILE, record_source=True)

@@ -83,13 +83,7 @@ class ReplayConfig:
 
 
 def load_replay_config(path: str | Path | None = None) -> ReplayConfig:
-    p = Path(path) if path is not None else config.packaged_data(DEFAULT_REPLAY_FILE)
-    data = dict(config.read_toml(p))
-    data.setdefault("source", str(p))
-    try:
-        return config.from_dict(ReplayConfig, data, where=str(p))
-    except ConfigError as exc:
-        raise ConfigError(str(exc) if str(exc).startswith(str(p)) else f"{p}: {exc}") from None
+    return config.load(ReplayConfig, path, default_file=DEFAULT_REPLAY_FILE, record_source=True)
 
 
 @dataclass(frozen=True)

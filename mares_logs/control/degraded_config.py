@@ -178,14 +178,11 @@ def load_degraded_config(path: str | Path | None = None, model: VerticalModel | 
     ``overrides`` replaces keys of ``[gains]`` (e.g. ``{"k_sigma_per_s": 1.5}``); the result is
     checked like the file. ``model`` also checks |S_q M⁻¹ P_vi| for both thrusters.
     """
-    p = Path(path) if path is not None else config.packaged_data(DEFAULT_DEGRADED_FILE)
-    data = dict(config.read_toml(p))
-    if overrides:
-        data["gains"] = {**data.get("gains", {}), **overrides}
-    data.setdefault("source", str(p))
-    try:
-        cfg = config.from_dict(DegradedConfig, data, where=str(p))
-    except ConfigError as exc:
-        raise ConfigError(str(exc) if str(exc).startswith(str(p)) else f"{p}: {exc}") from None
+    def edit(data: dict) -> dict:
+        if overrides:
+            data["gains"] = {**data.get("gains", {}), **overrides}
+        return data
+
+    cfg = config.load(DegradedConfig, path, default_file=DEFAULT_DEGRADED_FILE, record_source=True, edit=edit)
     check_config(cfg, model)
     return cfg

@@ -84,10 +84,8 @@ class NormalGains:
 
 def load_gains(path: str | Path | None = None, overrides: dict | None = None) -> NormalGains:
     """Gains from a TOML file (default: the shipped ``controller_normal.toml``) with overrides."""
-    p = Path(path) if path is not None else config.packaged_data(DEFAULT_GAINS_FILE)
-    data = dict(config.read_toml(p))
-    data.update(overrides or {})
-    return config.from_dict(NormalGains, data, where=str(p))
+    return config.load(NormalGains, path, default_file=DEFAULT_GAINS_FILE,
+                       edit=lambda data: {**data, **(overrides or {})})
 
 
 class NormalController:

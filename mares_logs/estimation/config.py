@@ -21,7 +21,6 @@ from pathlib import Path
 
 from .. import config
 from ..config import require_non_negative, require_positive
-from ..errors import ConfigError
 
 DEFAULT_ANALYSIS_FILE = "analysis.toml"
 MODES = ("threshold", "integrated")
@@ -133,10 +132,4 @@ def load_analysis_config(path: str | Path | None = None) -> AnalysisConfig:
     """Load an analysis file (default: the shipped ``mares_logs/data/analysis.toml``).
 
     Unknown keys and wrong types are :class:`~mares_logs.errors.ConfigError` naming the file."""
-    p = Path(path) if path is not None else config.packaged_data(DEFAULT_ANALYSIS_FILE)
-    data = config.read_toml(p)
-    data.setdefault("source", str(p))
-    try:
-        return config.from_dict(AnalysisConfig, data, where=str(p))
-    except ConfigError as exc:
-        raise ConfigError(str(exc) if str(exc).startswith(str(p)) else f"{p}: {exc}") from None
+    return config.load(AnalysisConfig, path, default_file=DEFAULT_ANALYSIS_FILE, record_source=True)

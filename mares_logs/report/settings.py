@@ -27,4 +27,4 @@ class ReportSettings:
 
 def load_report_settings(path: str | Path | None = None) -> ReportSettings:
     """Load a report settings file (default: the shipped ``report.toml``); strict keys."""
-    return config.load(ReportSettings, Path(path) if path is not None else config.packaged_data(DEFAULT_FILE))
+    return config.load(ReportSettings, path, default_file=DEFAULT_FILE)
