@@ -31,8 +31,8 @@ def test_default_loads_and_unknown_key_names_the_file(loader, tmp_path):
 
 def test_overrides_still_apply():
     base = load_degraded_config()
-    changed = load_degraded_config(overrides={"k_sigma_per_s": base.gains.k_sigma_per_s * 2})
-    assert changed.gains.k_sigma_per_s == 2 * base.gains.k_sigma_per_s
+    changed = load_degraded_config(overrides={"k_sigma_per_s": base.gains.k_sigma_per_s * 1.1})
+    assert changed.gains.k_sigma_per_s == base.gains.k_sigma_per_s * 1.1
     g = load_gains()
     name = next(iter(vars(g)))
     assert getattr(load_gains(overrides={name: getattr(g, name)}), name) == getattr(g, name)
