@@ -40,6 +40,10 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
         "delta_max": N, "mode": S, "delta_threshold": N, "decision_threshold": N, "nis": O, "model_fit": O,
         "model_mismatch": B, "surge_source": S, "warnings": A, "counts": O, "duration_s": N, "config_hash": S,
         "config": O, "trace_path": S}),
+    "fdi.any_layout": ("mares-analyze fdi LOG --json, vehicles without a stern/bow pair (one γ per thruster)", {
+        "source": S, "status": S, "verdict": S, "vehicle": S, "model_mismatch": B, "mismatch_reasons": A,
+        "events": A, "gamma_median_decidable": O, "nis_ratio": N, "measurements": A, "warnings": A,
+        "duration_s": N, "config_hash": S, "trace_path": S}),
     "simulate.replay": ("mares-analyze simulate LOG --json", {
         "source": S, "t0_s": N, "duration_s": N, "start_mode": S, "logged_mode_changes": A,
         "injected_faults": A, "detections": A, "notes": A, "run": O, "what_if": O, "written": O}),

@@ -91,3 +91,11 @@ def test_report_folder_gates_on_any_log(tmp_path):
     assert _run(["report", str(logs), "-o", out, "--jobs", "1", "--quiet", "--fail-on", "fault"])[0] == 3
     # no asked-for verdict: the unreadable log still gives 2
     assert _run(["report", str(logs), "-o", out, "--jobs", "1", "--quiet", "--fail-on", "undecidable"])[0] == 2
+
+
+def test_fdi_any_layout_rov_samples():
+    """BlueROV2 Heavy with m7 dead is a FAULT (one γ per thruster); the healthy BlueROV2 is not."""
+    code, out = _run(["fdi", str(SAMPLES / "heavy_dead_m7.tlog"), "--fail-on", "fault", "--json"])
+    d = json.loads(out)
+    assert code == 3 and d["status"] == "fault" and d["schema"] == "mares-analyze.fdi.any_layout"
+    assert _run(["fdi", str(SAMPLES / "rov2_healthy.tlog"), "--fail-on", "fault,mismatch"])[0] == 0

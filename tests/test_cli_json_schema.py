@@ -30,7 +30,7 @@ def test_every_print_json_call_names_a_known_schema():
     names = set()
     for src in (ROOT / "cli" / "commands").glob("*.py"):
         text = src.read_text()
-        calls = re.findall(r"print_json\((?:[^()]|\([^()]*\))*?,\s*\"([a-z.]+)\"\)", text, re.S)
+        calls = re.findall(r"print_json\((?:[^()]|\([^()]*\))*?,\s*\"([a-z._]+)\"\)", text, re.S)
         assert text.count("print_json(") - text.count("def print_json(") == len(calls), src.name
         names.update(calls)
     assert names == set(json_schemas.OUTPUTS)
@@ -58,3 +58,8 @@ def test_output_validates(name, argv, tmp_path):
     assert list(d)[:2] == ["schema", "schema_version"]
     assert (d["schema"], d["schema_version"]) == (f"mares-analyze.{name}", JSON_SCHEMA_VERSION)
     jsonschema.validate(d, json_schemas.schema(name))
+
+
+def test_any_layout_fdi_output_validates():
+    d = _json(["fdi", str(SAMPLES / "heavy_dead_m7.tlog"), "--json"])
+    jsonschema.validate(d, json_schemas.schema("fdi.any_layout"))

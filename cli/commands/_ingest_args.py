@@ -21,8 +21,8 @@ def add_input_arguments(p, *, analysis_config: bool = True, time_range: bool = T
     g.add_argument("--format", choices=FORMATS,
                    help="force the log format (default: detected from the file's content)")
     g.add_argument("--vehicle", metavar="FILE",
-                   help="vehicle TOML file or shipped name (thrust curve, fluid density, model; "
-                        "default: shipped MARES defaults)")
+                   help="vehicle TOML file or shipped name (mares, bluerov2, bluerov2_heavy): thrust curve, "
+                        "fluid density, model (default: MARES; fdi: the vehicle an ArduSub log names)")
     if analysis_config:
         g.add_argument("--config", metavar="FILE",
                        help="analysis TOML: EKF and detector tuning (default: the shipped analysis.toml)")

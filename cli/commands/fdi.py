@@ -13,9 +13,10 @@ ORDER = 20
 
 def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
-        "fdi", help="detect and identify a vertical-thruster fault in a log",
+        "fdi", help="detect and identify a thruster fault in a log",
         description="Replay the log through the EKF with loss-of-effectiveness factors γ_s, γ_b "
-                    "(docs/method.md, paper section III), compute the fault measure δ (eq. 12) and decide: "
+                    "(docs/method.md, paper section III; for vehicles without a stern/bow pair, one γ per "
+                    "thruster of the vehicle file), compute the fault measure δ (eq. 12) and decide: "
                     "which thruster failed, when, how sure. Stretches where a thruster was idle or "
                     "signals were missing are reported as undecidable. Prints a summary (verdict first, "
                     "then filter consistency and the configuration hash); --trace writes every filter "
@@ -32,15 +33,39 @@ def register(sub) -> argparse.ArgumentParser:
     return p
 
 
+def _suggested_vehicle(frame) -> str | None:
+    """The shipped vehicle the log itself names (ArduSub FRAME_CONFIG), else None (MARES)."""
+    v = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle") or {}
+    return v.get("name") or None
+
+
+def _run_any_layout(args, frame, vp, acfg) -> int:
+    """Vehicles without the paper's stern/bow pair: one γ per thruster (estimation.fdi_n)."""
+    from mares_logs.estimation.fdi_n import format_summary_n, run_fdi_n
+
+    res = run_fdi_n(frame, vp, acfg, mode=args.mode)
+    if args.trace:
+        res.trace.save(args.trace)
+    if args.json:
+        print_json({**res.to_dict(), "trace_path": args.trace}, "fdi.any_layout")
+    else:
+        print(format_summary_n(res))
+        if args.trace:
+            print(f"trace: {args.trace} ({res.trace.t.size} steps)")
+    return fail_on_code(args, [res.status])
+
+
 def run(args) -> int:
     from mares_logs.estimation import load_analysis_config
     from mares_logs.estimation.fdi import format_summary, run_fdi
     from mares_logs.vehicle import load_vehicle
 
     acfg = load_analysis_config(args.config)
-    vp = load_vehicle(args.vehicle)
     with progress_bar(want_progress(args), "reading") as prog:
         frame = load_log(args, args.log, prog)
+    vp = load_vehicle(args.vehicle or _suggested_vehicle(frame))
+    if not (vp.has_vertical_pair and frame.has("thrust_stern_n") and frame.has("thrust_bow_n")):
+        return _run_any_layout(args, frame, vp, acfg)
     bar = None
     progress = None
     if want_progress(args):
