@@ -22,7 +22,11 @@ import argparse
 import time
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
+
+try:
+    from filterpy.kalman import ExtendedKalmanFilter
+except ModuleNotFoundError:  # the peer is in the bench extra
+    raise SystemExit("benchmarks/ekf_speed.py compares with filterpy: pip install '.[bench]' first") from None
 
 from mares_logs.estimation import EkfConfig, run_ekf
 from mares_logs.estimation import _kernels as K
