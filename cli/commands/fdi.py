@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from mares_logs.errors import InputError
-
-from ._common import print_json, want_progress
+from ._common import add_fail_on, fail_on_code, print_json, want_progress
+from ._ingest_args import add_input_arguments, load_log, progress_bar
 
 ORDER = 20
 
@@ -22,38 +20,17 @@ def register(sub) -> argparse.ArgumentParser:
                     "which thruster failed, when, how sure. Stretches where a thruster was idle or "
                     "signals were missing are reported as undecidable. Prints a summary (verdict first, "
                     "then filter consistency and the configuration hash); --trace writes every filter "
-                    "step (state, covariance, innovations, NIS) as Parquet.",
+                    "step (state, covariance, innovations, NIS) as Parquet. --fail-on fault|mismatch|undecidable "
+                    "exits 3, 4 or 5 when the verdict is that (undecidable: no stretch could be judged).",
     )
     p.add_argument("log", metavar="LOG", help="a vehicle log (MCAP, .tlog, .bin) or a saved frame (.parquet)")
-    p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--vehicle", metavar="FILE|NAME",
-                   help="vehicle TOML or shipped name (mares, bluerov2, bluerov2_heavy); default: the vehicle the "
-                        "log names (ArduSub FRAME_CONFIG), else MARES")
+    add_input_arguments(p)
     p.add_argument("--trace", metavar="OUT.parquet", help="write the full EKF trace here")
     p.add_argument("--mode", choices=["threshold", "integrated"], help="decision mode (default: from config)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_fail_on(p)
     p.set_defaults(func=run)
     return p
-
-
-def _load(path: str, vehicle=None):
-    try:
-        from mares_logs.ingest import load_input  # the ingest branch; logs and frames
-    except ImportError:
-        load_input = None
-    if load_input is not None:
-        from mares_logs.ingest import is_frame_file
-
-        # the vehicle's thrust curve and density apply at ingest too (as in 'report')
-        return load_input(path) if is_frame_file(path) else load_input(path, vehicle=vehicle)
-    p = Path(path)
-    if not p.exists():
-        raise InputError(f"{p}: no such file")
-    if p.suffix.lower() != ".parquet":
-        raise InputError(f"{p}: log ingestion is not available in this build; give a saved frame (.parquet)")
-    from mares_logs.frame import load_frame
-
-    return load_frame(p)
 
 
 def _suggested_vehicle(frame) -> str | None:
@@ -70,12 +47,12 @@ def _run_any_layout(args, frame, vp, acfg) -> int:
     if args.trace:
         res.trace.save(args.trace)
     if args.json:
-        print_json({**res.to_dict(), "trace_path": args.trace})
+        print_json({**res.to_dict(), "trace_path": args.trace}, "fdi.any_layout")
     else:
         print(format_summary_n(res))
         if args.trace:
             print(f"trace: {args.trace} ({res.trace.t.size} steps)")
-    return 0
+    return fail_on_code(args, [res.status])
 
 
 def run(args) -> int:
@@ -84,10 +61,8 @@ def run(args) -> int:
     from mares_logs.vehicle import load_vehicle
 
     acfg = load_analysis_config(args.config)
-    # a given --vehicle (file or shipped name) applies at ingest too: thrust curve, density
-    frame = _load(args.log, load_vehicle(args.vehicle) if args.vehicle else None)
-    if not frame.meta.source_path:
-        frame = frame.with_meta(source_path=str(args.log))
+    with progress_bar(want_progress(args), "reading") as prog:
+        frame = load_log(args, args.log, prog)
     vp = load_vehicle(args.vehicle or _suggested_vehicle(frame))
     if not (vp.has_vertical_pair and frame.has("thrust_stern_n") and frame.has("thrust_bow_n")):
         return _run_any_layout(args, frame, vp, acfg)
@@ -112,9 +87,9 @@ def run(args) -> int:
     if args.json:
         out = res.to_dict()
         out["trace_path"] = args.trace
-        print_json(out)
+        print_json(out, "fdi")
     else:
         print(format_summary(res))
         if args.trace:
             print(f"trace: {args.trace} ({len(res.trace)} steps)")
-    return 0
+    return fail_on_code(args, [res.status])

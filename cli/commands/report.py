@@ -11,8 +11,8 @@ from pathlib import Path
 
 from mares_logs.errors import InputError
 
-from ._common import print_json, want_progress
-from ._ingest_args import progress_bar
+from ._common import add_fail_on, fail_on_code, print_json, want_progress
+from ._ingest_args import add_input_arguments, ingest_kwargs, progress_bar, time_range
 
 ORDER = 30
 
@@ -41,7 +41,11 @@ def register(sub) -> argparse.ArgumentParser:
                     ".parquet) and an index.html with a sortable table (log, date, duration, verdict, "
                     "faulty thruster, peak δ; a model mismatch reads 'model mismatch', never 'FAULT'); "
                     "logs that cannot be read are listed with their error and "
-                    "the others still get reports (exit code 2 if any log failed)."),
+                    "the others still get reports (exit code 2 if any log failed, unless --fail-on found its verdict "
+                    "in some log: that code wins, the failed logs are still listed).\n\n"
+                    "--fail-on fault|mismatch|undecidable exits 3, 4 or 5 when the report's verdict is that "
+                    "(undecidable includes 'mostly undecidable' and 'not analysed'); for a folder, the most "
+                    "serious verdict over its logs: fault, then mismatch, then undecidable."),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", metavar="LOG|DIR",
@@ -51,10 +55,6 @@ def register(sub) -> argparse.ArgumentParser:
                         "folder for a folder of logs (default: ./reports)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="worker processes for a folder of logs (default: all cores)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
-    p.add_argument("--config", metavar="FILE", help="analysis TOML (default: the shipped analysis.toml)")
-    p.add_argument("--mapping", metavar="FILE",
-                   help="mapping TOML or built-in preset name (default: detected from the log)")
     p.add_argument("--compare", action="store_true",
                    help="also replay the dive on the vehicle model (as recorded, and reconfigured at the "
                         "detected fault) and show simulated versus recorded")
@@ -64,13 +64,17 @@ def register(sub) -> argparse.ArgumentParser:
                    help="report settings TOML: points per trace, gap factor, least share of the dive "
                         "judged before 'no fault' is claimed (default: the shipped report.toml)")
     p.add_argument("--json", action="store_true", help="print what was written as JSON")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_input_arguments(p)
+    add_fail_on(p)
     p.set_defaults(func=run)
     return p
 
 
 def _opts(args) -> dict:
+    kw = ingest_kwargs(args)
     return {"vehicle": args.vehicle, "analysis": args.config, "mapping": args.mapping,
+            "format": kw["format"], "decoder_options": kw["decoder_options"], "params": kw["params"],
+            **time_range(args),
             "report_settings": args.report_config, "compare": args.compare, "diagnose": args.diagnose}
 
 
@@ -89,11 +93,11 @@ def _one(args, path: Path) -> int:
     summary = write_report(inputs, out)
     t2 = time.perf_counter()
     if args.json:
-        print_json({**summary.to_dict(), "analysis_s": t1 - t0, "write_s": t2 - t1})
+        print_json({**summary.to_dict(), "analysis_s": t1 - t0, "write_s": t2 - t1}, "report")
     else:
         print(f"{summary.headline}")
         print(f"wrote {out} (analysis {t1 - t0:.1f} s, report {t2 - t1:.1f} s)")
-    return 0
+    return fail_on_code(args, [summary.status])
 
 
 def _many(args, root: Path) -> int:
@@ -120,13 +124,14 @@ def _many(args, root: Path) -> int:
         if bar is not None:
             bar.close()
     if args.json:
-        print_json(res.to_dict())
+        print_json(res.to_dict(), "report.fleet")
     else:
         for e in res.entries:
             line = e.summary.get("headline", "") if e.ok else f"could not be read: {e.error}"
             print(f"{Path(e.log).name}: {line}")
         print(f"wrote {res.index} ({len(res.entries) - len(res.failed)} reports, {len(res.failed)} failed)")
-    return 2 if res.failed else 0
+    gate = fail_on_code(args, [e.summary.get("status", "") for e in res.entries if e.ok])
+    return gate or (2 if res.failed else 0)
 
 
 def run(args) -> int:

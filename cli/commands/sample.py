@@ -7,14 +7,15 @@ import argparse
 import sys
 
 from mares_logs.errors import ConfigError
-from mares_logs.sim.ardusub.mission import builtin_rov_missions, is_rov_mission_file, load_rov_mission
-from mares_logs.sim.mission import builtin_missions, load_mission, resolve_mission
-from mares_logs.sim.samples import SETTLE_S, generate_sample, regenerate_samples
-from mares_logs.sim.writers import ALL_FORMATS, FORMATS
-from mares_logs.sim.writers.ardusub_logs import ROV_FORMATS
 
 from ._common import print_json, want_progress
+from ._ingest_args import add_quiet
 
+# The writers' format lists, copied so that --help does not import the simulator (numpy,
+# numba); tests/test_cli_startup.py checks they equal mares_logs.sim.writers'.
+FORMATS = ("mcap", "tlog")  # mares_logs.sim.writers.FORMATS
+ALL_FORMATS = ("mcap", "tlog", "bin")  # mares_logs.sim.writers.ALL_FORMATS
+ROV_FORMATS = ("tlog", "bin", "truth")  # mares_logs.sim.writers.ardusub_logs.ROV_FORMATS
 KNOWN_FORMATS = tuple(dict.fromkeys(ALL_FORMATS + ROV_FORMATS))
 
 ORDER = 80
@@ -48,6 +49,7 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("--all", action="store_true",
                    help="regenerate every shipped sample (+ README.md) into DIR")
     p.add_argument("--summary", action="store_true", help="print the full summary (events, faults)")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
     p.set_defaults(func=run)
     return p
@@ -65,6 +67,8 @@ def _rov_mission(name_or_path: str):
     """The ROV mission named or given, or None when it is a MARES mission."""
     from pathlib import Path
 
+    from mares_logs.sim.ardusub.mission import builtin_rov_missions, is_rov_mission_file, load_rov_mission
+
     shipped = builtin_rov_missions()
     if name_or_path in shipped:
         return load_rov_mission(shipped[name_or_path])
@@ -75,6 +79,8 @@ def _rov_mission(name_or_path: str):
 
 
 def _print_human(s: dict, full: bool) -> None:
+    from mares_logs.sim.samples import SETTLE_S
+
     print(f"{s['mission']}: {s['description']}")
     for v in s["files"].values():
         print(f"  wrote {v['path']} ({v['bytes']} bytes)")
@@ -89,6 +95,10 @@ def _print_human(s: dict, full: bool) -> None:
 
 
 def run(args) -> int:
+    from mares_logs.sim.ardusub.mission import builtin_rov_missions, load_rov_mission
+    from mares_logs.sim.mission import builtin_missions, load_mission, resolve_mission
+    from mares_logs.sim.samples import generate_sample, regenerate_samples
+
     if args.list:
         rows = []
         for name, path in builtin_missions().items():
@@ -98,7 +108,7 @@ def run(args) -> int:
             m = load_rov_mission(path)
             rows.append({"name": name, "duration_s": m.duration_s, "description": m.description})
         if args.json:
-            print_json(rows)
+            print_json(rows, "sample.list")
         else:
             for r in rows:
                 print(f"{r['name']:<26} {r['duration_s']:>6.0f} s  {r['description']}")
@@ -115,7 +125,7 @@ def run(args) -> int:
                                   if show else None)
         summaries = [o.summary for o in outs]
         if args.json:
-            print_json(summaries)
+            print_json(summaries, "sample.all")
         else:
             for s in summaries:
                 _print_human(s, args.summary)
@@ -145,7 +155,7 @@ def run(args) -> int:
     if bar is not None:
         bar.close()
     if args.json:
-        print_json(out.summary)
+        print_json(out.summary, "sample")
     else:
         _print_human(out.summary, args.summary)
     return 0

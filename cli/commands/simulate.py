@@ -11,6 +11,7 @@ from pathlib import Path
 from mares_logs.errors import ConfigError
 
 from ._common import print_json, want_progress
+from ._ingest_args import add_input_arguments, load_log, progress_bar
 
 ORDER = 25
 
@@ -51,26 +52,18 @@ def register(sub) -> argparse.ArgumentParser:
                    help="--mission: run the EKF + detector in the loop and switch controller on a fault")
     p.add_argument("--settle-s", type=float, default=30.0,
                    help="--mission: figures are computed from this long after the switch [s] (default 30)")
-    p.add_argument("--vehicle", metavar="FILE", help="vehicle TOML (default: shipped MARES defaults)")
     p.add_argument("--config", metavar="FILE",
                    help="degraded-mode controller TOML (default: shipped controller_degraded.toml)")
     p.add_argument("--analysis", metavar="FILE", help="analysis TOML for the EKF/detector (default: shipped)")
     p.add_argument("--replay-config", metavar="FILE",
                    help="replay/compare TOML (default: shipped replay.toml)")
     p.add_argument("-o", "--output", metavar="OUT.parquet",
-                   help="write the simulated signals as a frame (what-if run: OUT.what_if.parquet)")
+                   help="write the simulated signals as a frame, .parquet or .csv by extension "
+                        "(what-if run: OUT.what_if.parquet)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
+    add_input_arguments(p, analysis_config=False)  # --config here is the degraded-mode controller TOML
     p.set_defaults(func=run)
     return p
-
-
-def _load_log(path: str):
-    from mares_logs.ingest import load_input
-
-    frame = load_input(path)
-    if not frame.meta.source_path:
-        frame = frame.with_meta(source_path=str(path))
-    return frame
 
 
 def _progress(args, desc: str):
@@ -88,9 +81,9 @@ def _progress(args, desc: str):
 
 
 def _write(frame, path: Path) -> None:
-    from mares_logs.frame import save_frame
+    from mares_logs.frame import write_frame
 
-    save_frame(frame, path)
+    write_frame(frame, path)  # .parquet or .csv, by extension
 
 
 def run(args) -> int:
@@ -105,6 +98,10 @@ def run(args) -> int:
     degraded = load_degraded_config(args.config, model=mdl)
     analysis = load_analysis_config(args.analysis)
     out = Path(args.output) if args.output else None
+    if out is not None:
+        from mares_logs.frame import output_format
+
+        output_format(out)  # refuse an unknown extension before simulating
     if args.mission:
         return _run_mission(args, vp, mdl, degraded, analysis, out)
     if args.reconfigure:
@@ -117,7 +114,8 @@ def run(args) -> int:
     rcfg = load_replay_config(args.replay_config)
     if args.health:
         rcfg = replace(rcfg, replay=replace(rcfg.replay, health=args.health))
-    frame = _load_log(args.log)
+    with progress_bar(want_progress(args), "reading") as prog:
+        frame = load_log(args, args.log, prog)
     bar, progress = _progress(args, "EKF on the log")
     try:
         res = replay(frame, vp, args.controller or "as_recorded", what_if=args.what_if, rcfg=rcfg,
@@ -134,7 +132,7 @@ def run(args) -> int:
             _write(res.what_if.simulated, p2)
             written["what_if"] = str(p2)
     if args.json:
-        print_json({**res.to_dict(), "written": written})
+        print_json({**res.to_dict(), "written": written}, "simulate.replay")
     else:
         print(res.summary())
         for k, v in written.items():
@@ -178,7 +176,7 @@ def _run_mission(args, vp, mdl, degraded, analysis, out) -> int:
     if out is not None:
         _write(res.frame, out)
     if args.json:
-        print_json({**fig.to_dict(), "written": str(out) if out else None})
+        print_json({**fig.to_dict(), "written": str(out) if out else None}, "simulate.mission")
     else:
         print(fig.summary())
         if out is not None:

@@ -4,13 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
-from mares_logs import config
-from mares_logs.vehicle import DOF_NAMES, SixDofModel, VerticalModel, load_vehicle, pitch_effectiveness
-from mares_logs.vehicle.checks import trim_thrust, unmonitored_thrusters
-
 from ._common import print_json
+from ._ingest_args import add_quiet
 
 ORDER = 90
 
@@ -25,12 +20,19 @@ def register(sub) -> argparse.ArgumentParser:
                     "the thruster configuration matrix B derived from the thruster list, and the trim thrust.",
     )
     p.add_argument("--vehicle", metavar="FILE|NAME", help="vehicle TOML file or shipped name (default: mares)")
+    add_quiet(p)
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=run)
     return p
 
 
 def run(args) -> int:
+    import numpy as np
+
+    from mares_logs import config
+    from mares_logs.vehicle import DOF_NAMES, SixDofModel, VerticalModel, load_vehicle, pitch_effectiveness
+    from mares_logs.vehicle.checks import trim_thrust, unmonitored_thrusters
+
     vp = load_vehicle(args.vehicle)
     six = SixDofModel.from_params(vp)
     trim = trim_thrust(vp, six)
@@ -51,7 +53,7 @@ def run(args) -> int:
         eff = pitch_effectiveness(VerticalModel.from_params(vp))
         out["pitch_effectiveness_rad_s2_per_n"] = {"stern": eff[0], "bow": eff[1]}
     if args.json:
-        print_json(out)
+        print_json(out, "vehicle")
         return 0
     print(f"vehicle: {vp.name}  ({vp.source})")
     print(f"modelled DOFs: {', '.join(vp.dofs)}; thrusters: {', '.join(vp.thruster_names)}")

@@ -46,6 +46,17 @@ class FdiResultN:
     def model_mismatch(self) -> bool:
         return bool(self.mismatch_reasons)
 
+    @property
+    def status(self) -> str:
+        """The verdict's kind, as :meth:`verdict` words it (as ``FdiResult.status``)."""
+        if self.model_mismatch:
+            return "model_mismatch"
+        if self.detection.events:
+            return "fault"
+        if self.detection.undecidable_fraction() >= 0.999:
+            return "undecidable"
+        return "no_fault"
+
     def verdict(self) -> str:
         ev = self.detection.events
         if self.model_mismatch:
@@ -72,7 +83,7 @@ class FdiResultN:
         tr = self.trace
         g = tr.gamma[self.detection.decidable] if self.detection.decidable.any() else tr.gamma
         return {
-            "source": tr.source, "verdict": self.verdict(), "vehicle": self.vehicle_name,
+            "source": tr.source, "status": self.status, "verdict": self.verdict(), "vehicle": self.vehicle_name,
             "model_mismatch": self.model_mismatch, "mismatch_reasons": self.mismatch_reasons,
             **self.detection.to_dict(),
             "events": [asdict(e) for e in self.detection.events],

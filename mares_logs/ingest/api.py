@@ -95,8 +95,6 @@ def decode_and_select(path: str | Path, *, mapping=None, format: str | None = No
     """
     path = Path(path)
     decoder = registry.decoder_by_name(format) if format else registry.detect(path)
-    if not registry.available(decoder):
-        decoder.decode(path)  # raises "not available in this build"
     notes = [f"format: {decoder.name}" + (" (given)" if format else " (detected from content)")]
     user_opts = dict(decoder_options or {})
     m = _as_mapping(mapping)
@@ -274,13 +272,43 @@ def _gaps(t: np.ndarray) -> dict[str, Any]:
     return out
 
 
+def select_raw_time(raw: RawLog, start=None, end=None) -> RawLog:
+    """The records of every table with ``start <= t - t0 <= end``, t0 the log's first record
+    (seconds, or ISO times when the log has absolute time: :func:`mares_logs.frame.parse_time`)."""
+    from dataclasses import replace
+
+    from ..frame import parse_time
+    from .raw import RawTable
+
+    if start in (None, "") and end in (None, ""):
+        return raw
+    t0 = raw.time_origin()
+    if t0 is None:
+        return raw
+    unix0 = t0 if raw.clock == "unix" else raw.start_time_unix_s
+    lo, hi = parse_time(start, unix0, "--start"), parse_time(end, unix0, "--end")
+    lo = -np.inf if lo is None else lo
+    hi = np.inf if hi is None else hi
+    if not lo < hi:
+        raise InputError(f"--start {start} is not before --end {end}")
+    tables = {}
+    for name, t in raw.tables.items():
+        rel = t.t - t0
+        keep = (rel >= lo) & (rel <= hi)
+        tables[name] = RawTable(t.name, t.t[keep], {k: v[keep] for k, v in t.fields.items()},
+                                t.schema_name, t.encoding)
+    return replace(raw, tables=tables, metadata={**raw.metadata, "time_origin": t0})
+
+
 def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | None = None,
                  decoder_options: dict[str, Any] | None = None, progress=None,
-                 max_fields: int = 40) -> dict[str, Any]:
-    """Everything ``mares-analyze info`` reports, as a JSON-ready dict (see README, "Ingest")."""
+                 max_fields: int = 40, start=None, end=None) -> dict[str, Any]:
+    """Everything ``mares-analyze info`` reports, as a JSON-ready dict (see README, "Ingest");
+    ``start``/``end`` keep the records between them (:func:`select_raw_time`)."""
     path = Path(path)
     raw, m, notes = decode_and_select(path, mapping=mapping, format=format,
                                       decoder_options=decoder_options, progress=progress)
+    raw = select_raw_time(raw, start, end)
     # each table's times without the outliers ingest would drop (a flipped time bit)
     outliers = {name: time_outliers(t.t) for name, t in raw.tables.items()}
     good_t = {name: (t.t if outliers[name] is None else t.t[~outliers[name]]) for name, t in raw.tables.items()}
