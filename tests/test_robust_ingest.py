@@ -151,7 +151,8 @@ def test_fdi_ingests_with_the_given_vehicle(monkeypatch, capsys):
     monkeypatch.setattr(ingest, "load_input", spy)
     log = Path(__file__).resolve().parents[1] / "sample_logs" / "healthy_dive.tlog"
     assert main(["fdi", str(log), "--vehicle", "mares", "--json"]) == 0
-    assert seen["vehicle"].source == str(resolve_vehicle_path("mares"))
+    v = seen["vehicle"]  # a VehicleParams, or the name/path the ingest resolves itself
+    assert (v.source if hasattr(v, "source") else str(resolve_vehicle_path(v))) == str(resolve_vehicle_path("mares"))
 
 
 def _records(b: bytes):
