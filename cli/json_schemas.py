@@ -18,6 +18,8 @@ from pathlib import Path
 
 from .commands._common import JSON_SCHEMA_VERSION
 
+#: the repository's schemas/cli when run from a checkout (editable install); with a regular
+#: install the package sits in site-packages, so give the folder with --dir (the tests do)
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "schemas" / "cli"
 
 S, I, N, B, A, O = "string", "integer", "number", "boolean", "array", "object"
@@ -101,10 +103,11 @@ def render(name: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description="write or check schemas/cli/*.schema.json")
     ap.add_argument("--write", action="store_true", help="write the files (default: check them)")
+    ap.add_argument("--dir", type=Path, default=SCHEMA_DIR, help=f"schema folder (default: {SCHEMA_DIR})")
     args = ap.parse_args(argv)
     stale = []
     for name in OUTPUTS:
-        path = SCHEMA_DIR / f"{name}.schema.json"
+        path = args.dir / f"{name}.schema.json"
         if args.write:
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(render(name), encoding="utf-8")

@@ -21,7 +21,9 @@ MCAP, TLOG = str(SAMPLES / "healthy_dive.mcap"), str(SAMPLES / "healthy_dive.tlo
 
 
 def test_schema_files_are_up_to_date():
-    assert json_schemas.main([]) == 0, "run: python -m mares_analyze.json_schemas --write"
+    # the checkout's folder, wherever the package is installed (CI installs it non-editable)
+    assert json_schemas.main(["--dir", str(ROOT / "schemas" / "cli")]) == 0, \
+        "run: python -m mares_analyze.json_schemas --write"
     on_disk = {p.name for p in (ROOT / "schemas" / "cli").glob("*.schema.json")}
     assert on_disk == {f"{n}.schema.json" for n in json_schemas.OUTPUTS}
 
