@@ -45,7 +45,14 @@ def judge(path: Path, seed: int | None, acfg, tmp: Path) -> dict:
     first = next((e for e in ev if onset is None or e.detected_s >= onset - 1.0), None)
     verdict = ("MISMATCH" if res.model_mismatch else "FAULT" if ev else
                "UNDECID." if res.detection.undecidable_fraction() >= 0.999 else "no fault")
+    first_fault = faults[0] if faults else None
+    vertical = bool(first_fault) and any(
+        t.name == first_fault.thruster and abs(t.direction[2]) > 0.9 for t in load_vehicle(vname).thrusters)
     return {"mission": m.name, "seed": seed, "truth": truth, "verdict": verdict,
+            "vehicle": vname, "kind": first_fault.kind if first_fault else "healthy",
+            "motor": first_fault.thruster if first_fault else "", "where": (
+                "vertical" if vertical else "horizontal") if first_fault else "",
+            "named": (first_fault.thruster in (first.ambiguity if first else ())) if first_fault else None,
             "thruster": (first.thruster if first and len(first.ambiguity) < 2 else
                          ("/".join(first.ambiguity) if first else "")),
             "delay_s": (first.detected_s - onset) if (first and onset is not None) else None,
@@ -74,6 +81,25 @@ def main() -> None:
         delay = f"{r['delay_s']:.2f}" if r["delay_s"] is not None else "-"
         print(f"{r['mission']:28s} {r['truth'][:38]:38s} {r['verdict']:9s} {r['thruster']:10s} {delay:>6s} "
               f"{r['nis']:5.2f} {r['decidable']:4.2f}" + (f"  {r['reasons']}" if r["reasons"] else ""))
+    print()
+    print("\n".join(summary(rows)))
+
+
+def summary(rows: list[dict]) -> list[str]:
+    """Per vehicle, fault kind and motor type: runs, FAULT verdicts (named right / wrong: the
+    true motor alone or in the ambiguity set), MODEL MISMATCH, UNDECIDABLE."""
+    out = [f"{'vehicle':15s} {'truth':9s} {'motor':10s} runs  FAULT (right/wrong)  MISMATCH  UNDECID."]
+    keys = sorted({(r["vehicle"], r["kind"], r["where"]) for r in rows})
+    for k in keys:
+        rr = [r for r in rows if (r["vehicle"], r["kind"], r["where"]) == k]
+        fault = [r for r in rr if r["verdict"] == "FAULT"]
+        right = sum(1 for r in fault if r["named"])
+        wrong = len(fault) - right if k[1] != "healthy" else 0
+        mism = sum(r["verdict"] == "MISMATCH" for r in rr)
+        und = sum(r["verdict"] == "UNDECID." for r in rr)
+        out.append(f"{k[0]:15s} {k[1]:9s} {k[2]:10s} {len(rr):4d}  {len(fault):5d} ({right}/{wrong})"
+                   f"{mism:13d}  {und:8d}")
+    return out
 
 
 if __name__ == "__main__":

@@ -180,14 +180,12 @@ def test_shipped_vehicles_pass_their_checks(name):
     assert len(vp.thrusters) == {"mares": 4, "bluerov2": 6, "bluerov2_heavy": 8}[name]
 
 
-def test_checks_catch_a_dof_no_thruster_moves(tmp_path):
-    from mares_logs import config
+def test_an_unactuated_dof_is_allowed_and_listed():
+    from mares_logs.vehicle.checks import unactuated_dofs
 
-    text = config.packaged_data("vehicle_bluerov2.toml").read_text()
-    bad = tmp_path / "v.toml"
-    bad.write_text(text.replace('dofs = ["heave", "roll", "yaw"]', 'dofs = ["heave", "roll", "pitch", "yaw"]'))
-    with pytest.raises(ConfigError, match="pitch has no thruster"):
-        load_vehicle(bad)
+    vp = load_vehicle("bluerov2")  # models pitch, which no thruster of a FRAME 1 vehicle moves
+    assert "pitch" in vp.dofs and unactuated_dofs(vp) == ("pitch",)
+    assert unactuated_dofs(load_vehicle("bluerov2_heavy")) == ()
 
 
 def test_checks_catch_unreachable_trim(tmp_path):

@@ -15,7 +15,7 @@ def register(sub) -> argparse.ArgumentParser:
         "vehicle", help="check a vehicle file and show the derived model",
         description="Load a vehicle TOML file or a shipped vehicle by name (mares, bluerov2, bluerov2_heavy; "
                     "default mares), run the load-time checks (M symmetric positive definite, every thruster "
-                    "acts on some DOF, every modelled DOF has a thruster, trim reachable within the force "
+                    "acts on some DOF, trim reachable within the force "
                     "limits; for a stern/bow pair, both able to pitch) and print the 6-DOF mass matrix M, "
                     "the thruster configuration matrix B derived from the thruster list, and the trim thrust.",
     )

@@ -21,6 +21,12 @@ def unmonitored_thrusters(vp: VehicleParams, six: SixDofModel | None = None) -> 
     return tuple(n for i, n in enumerate(vp.thruster_names) if np.all(np.abs(six.B[S, i]) < MIN_EFFECT))
 
 
+def unactuated_dofs(vp: VehicleParams, six: SixDofModel | None = None) -> tuple[str, ...]:
+    """Modelled DOFs no thruster acts on (their trim is the vehicle's own)."""
+    six = six or SixDofModel.from_params(vp)
+    return tuple(DOF_NAMES[i] for i in vp.dof_indices if np.all(np.abs(six.B[i, :]) < MIN_EFFECT))
+
+
 def trim_thrust(vp: VehicleParams, six: SixDofModel | None = None) -> np.ndarray:
     """Thruster forces [N] (vehicle order) that hold the vehicle still, level, on the modelled
     DOFs: B_S f = g_S(0), minimum norm within the force limits (bounded least squares)."""
@@ -59,13 +65,14 @@ def check_vehicle(p: VehicleParams) -> list[str]:
             out.append(f"thruster {t.name} has no effect on any DOF (zero column of B)")
     S = list(p.dof_indices)
     BS = six.B[S, :]
-    for k, i in enumerate(S):
-        if np.all(np.abs(BS[k]) < MIN_EFFECT):
-            out.append(f"modelled DOF {DOF_NAMES[i]} has no thruster acting on it: drop it from dofs")
+    # a modelled DOF no thruster moves (a BlueROV2's pitch) is allowed: restoring forces and
+    # coupling drive it and its measurements inform the others (unactuated_dofs lists them)
     # trim: every modelled DOF's restoring load held within the force limits
     f = trim_thrust(p, six)
     res = BS @ f - restoring(np.zeros(6), six)[S]
     for k, i in enumerate(S):
+        if np.all(np.abs(BS[k]) < MIN_EFFECT):
+            continue  # unactuated: the vehicle trims itself in it (a CG offset would show as a bias)
         if abs(res[k]) > 1e-3 * max(1.0, abs(six.W - six.B_n)):
             out.append(f"trim not reachable in {DOF_NAMES[i]}: the thrusters leave {res[k]:+.2f} "
                        f"{'N' if i < 3 else 'N·m'} of the restoring load unbalanced within their limits")
