@@ -113,3 +113,13 @@ def test_report_shows_the_same_n_thruster_verdict_as_fdi(tmp_path, capsys):
     out = tmp_path / "r.html"
     assert main(["report", log, "-o", str(out)]) == 0
     assert fdi_line.startswith("FAULT on m7") and fdi_line.split(" (95%)")[0] in out.read_text(encoding="utf-8")
+
+
+def test_report_draws_every_thruster():
+    from mares_logs.report.html import _timeseries_rows
+    from mares_logs.report.pipeline import analyze_log
+
+    rows = {r.key: r for r in _timeseries_rows(analyze_log(SAMPLES / "heavy_dead_m7.bin"), None)}
+    assert {"thrust_any", "gamma_n", "delta_n"} <= set(rows)
+    assert [t["name"] for t in rows["gamma_n"].traces] == [f"γ m{i}" for i in range(1, 9)]
+    assert len(rows["thrust_any"].traces) == 8 and all(len(t["x"]) > 100 for t in rows["gamma_n"].traces)

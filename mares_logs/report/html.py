@@ -65,7 +65,10 @@ def _vehicle_name(config: dict[str, Any]) -> str:
 def _timeseries_rows(inputs: ReportInputs, det, trusted: bool = True) -> list[plots.Row]:
     """The main figure's rows, top to bottom; a row whose data is absent is left out."""
     frame = inputs.frame
-    rows = [plots.depth_row(frame), plots.pitch_row(frame), plots.thrust_row(frame), plots.mode_row(frame)]
+    rows = [plots.depth_row(frame), plots.pitch_row(frame), plots.thrust_row(frame), plots.thrust_row_any(frame),
+            plots.mode_row(frame)]
+    if getattr(inputs, "fdi_n", None) is not None:  # any thruster layout: γ per thruster, δ
+        rows += [plots.gamma_row_n(inputs.fdi_n), plots.delta_row_n(inputs.fdi_n)]
     if inputs.trace is not None:
         rows.append(plots.gamma_row(gamma_view(inputs.trace), det))
     if det is not None:

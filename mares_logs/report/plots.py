@@ -281,3 +281,46 @@ def figure(rows: list[Row], *, events: list[tuple[float, str]] = (),
                                       "yshift": 18 + 13 * (i % 3),
                                       "font": {"size": 11, "color": ev_color}})
     return {"data": data, "layout": layout}
+
+
+# -- rows for any thruster layout (the N-thruster stage) ------------------------------------
+#: one colour per thruster, in the vehicle file's order
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+           "#bcbd22", "#17becf")
+_PAIR = ("stern", "bow", "port", "stbd")
+
+
+def thrust_row_any(frame: Frame) -> Row | None:
+    """Every per-thruster force column the frame has beyond the MARES pair (ArduSub m1..m8)."""
+    cols = sorted(c for c in frame.columns_present() if c.startswith("thrust_") and c.endswith("_n")
+                  and c[len("thrust_"):-2] not in _PAIR)
+    if not cols:
+        return None
+    traces = [line(*frame.series(c), c[len("thrust_"):-2], PALETTE[i % len(PALETTE)], decimals=2)
+              for i, c in enumerate(cols)]
+    return Row("thrust_any", "Thruster forces (per motor, + along its direction)", "force [N]", traces)
+
+
+def _undecidable_bands(t: np.ndarray, decidable: np.ndarray, why: str) -> list[tuple[float, float, str]]:
+    bad = ~np.asarray(decidable, bool)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+    return [(float(t[a]), float(t[min(b, t.size - 1)]), why) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def gamma_row_n(res) -> Row:
+    """γ per monitored thruster of the N-thruster stage (``FdiResultN``), undecidable stretches grey."""
+    tr, det = res.trace, res.detection
+    traces = [line(tr.t, tr.gamma[:, j], f"γ {n}", PALETTE[j % len(PALETTE)], width=1.6, decimals=4)
+              for j, n in enumerate(tr.thrusters)]
+    why = "; ".join(det.undecidable_reasons) or "undecidable"
+    return Row("gamma_n", "Loss of effectiveness γ per thruster (0 healthy, 1 dead, > 1 reversed)", "γ [-]",
+               traces, 1.3, shade=_undecidable_bands(tr.t, det.decidable, why),
+               hlines=[(0.0, "", "#999"), (1.0, "dead", "#999")])
+
+
+def delta_row_n(res) -> Row:
+    """max_i δ_i over decidable thrusters with the threshold."""
+    tr, det = res.trace, res.detection
+    return Row("delta_n", "Fault measure δ = max over thrusters of δ_i (eq. 12 generalised)", "δ [-]",
+               [line(tr.t, det.delta, "δ", COLORS["delta"], decimals=3)],
+               hlines=[(res.config.detector.delta_threshold, "threshold", COLORS["fault"])])

@@ -216,8 +216,6 @@ def verdict_n(res: Any) -> Verdict:
     g = tr.gamma[det.decidable] if det.decidable.any() else tr.gamma
     lines.append("γ median over decidable time: " + ", ".join(
         f"{n} {v:+.2f}" for n, v in zip(tr.thrusters, np.median(g, axis=0))))
-    lines.append("The report's γ/δ panels draw the two-thruster stage only; `mares-analyze fdi LOG --json` "
-                 "or `--trace` give every thruster's γ.")
     peak = float(np.nanmax(det.delta)) if np.isfinite(det.delta).any() else float("nan")
     thr = sorted({e.thruster for e in det.events}) if status == "fault" else []
     # the events stay in the headline and lines: the event table and panels read the two-thruster
