@@ -107,6 +107,9 @@ class DetectorConfig:
     max_nis_ratio: float = 3.0  # mean NIS/dof before the first event above this: model mismatch
     min_fault_gamma: float = -0.3  # an event whose faulty-thruster γ has its whole 95 % interval below
     # this says the thruster pushes harder than the vehicle file allows: model mismatch, not a fault
+    # N-thruster stage (fdi_n): median |γ| of the thrusters not named by an event, over its evidence,
+    # above this says no single fault explains the data: model mismatch (measured: README's table)
+    max_healthy_gamma: float = field(default=0.5, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         if self.mode not in MODES:

@@ -6,7 +6,7 @@ A FAULT verdict must explain the data (issue 13, item 4); otherwise MODEL MISMAT
 reason:
 - the innovations are inconsistent over the decidable log (mean NIS/dof > ``max_nis_ratio``);
 - after the event, the other thrusters' γ are not healthy: their median |γ| exceeds
-  ``max_healthy_gamma`` (a single fault leaves the others near 0; a model that does not
+  ``[detector] max_healthy_gamma`` (a single fault leaves the others near 0; a model that does not
   describe the vehicle moves all of them);
 - the identified thruster would have to push harder than modelled (its whole 95 % interval
   of γ below ``min_fault_gamma``: a fault only removes thrust);
@@ -25,11 +25,6 @@ from ..vehicle import VehicleParams
 from .config import AnalysisConfig
 from .detector_n import DetectionN, detect_n
 from .ekf_n import TraceN, replay_n
-
-#: median |γ| of the not-identified thrusters above this after an event: the single-fault
-#: hypothesis does not explain the data (measured over the event's evidence: see the README's
-#: "FDI for any thruster layout" table)
-MAX_HEALTHY_GAMMA = 0.5
 
 
 @dataclass
@@ -127,9 +122,10 @@ def run_fdi_n(frame, vehicle: VehicleParams, acfg: AnalysisConfig, *, mode: str 
                 if n not in e.ambiguity and (ev & det.active[:, j]).any()]
         if meds:
             med = float(np.median(np.abs(meds)))
-            if med > MAX_HEALTHY_GAMMA:
+            if med > acfg.detector.max_healthy_gamma:
                 reasons.append(f"during the event at t={e.detected_s:.1f} s the other thrusters' median |γ| is "
-                               f"{med:.2f} (healthy band {MAX_HEALTHY_GAMMA:g}): no single fault explains the data")
+                               f"{med:.2f} (healthy band {acfg.detector.max_healthy_gamma:g}): no single fault "
+                               "explains the data")
         if e.gamma_ci95[1] < acfg.detector.min_fault_gamma:
             reasons.append(f"the event at t={e.detected_s:.1f} s needs {e.thruster} to push harder than modelled "
                            f"(γ = {e.gamma:.2f})")

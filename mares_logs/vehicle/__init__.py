@@ -4,8 +4,6 @@
 from .dynamics import (
     VerticalModel,
     allocation,
-    coriolis,
-    damping,
     f_full,
     f_reduced,
     generalized_force,
@@ -29,7 +27,7 @@ from .params import (
 
 __all__ = [
     "DOF_NAMES", "ReducedModel", "SixDofModel", "Thruster", "ThrustCurve", "VehicleParams", "VerticalModel",
-    "allocation", "coriolis", "damping", "f_full", "f_reduced", "generalized_force", "jacobian_reduced",
+    "allocation", "f_full", "f_reduced", "generalized_force", "jacobian_reduced",
     "load_vehicle", "mass_matrix", "nu_dot", "pitch_effectiveness", "resolve_vehicle_path", "restoring",
     "state_derivative", "thruster_matrix", "trim_forces", "vehicle_for_frame_config",
 ]

@@ -77,12 +77,11 @@ def check_vehicle(p: VehicleParams) -> list[str]:
             out.append(f"trim not reachable in {DOF_NAMES[i]}: the thrusters leave {res[k]:+.2f} "
                        f"{'N' if i < 3 else 'N·m'} of the restoring load unbalanced within their limits")
     if p.has_vertical_pair and {"heave", "pitch"} <= set(p.dofs):
-        from .dynamics import STERN, BOW, VerticalModel, pitch_effectiveness  # noqa: I001
+        from .dynamics import VerticalModel, pitch_effectiveness  # local: dynamics imports this module's siblings
 
         eff = pitch_effectiveness(VerticalModel.from_params(p))
         for name, e in zip(("stern", "bow"), eff):
             if abs(e) < MIN_PITCH_EFFECTIVENESS:
                 out.append(f"{name} thruster has almost no pitch effect (S_q M⁻¹ P_v = {e:.2e} rad/s²/N): "
                            "one-thruster control would be singular")
-        del STERN, BOW
     return out

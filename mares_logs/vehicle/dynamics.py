@@ -34,9 +34,8 @@ This module is the vertical-plane VIEW of the one 6-DOF model (:mod:`.model`): M
 coefficients below are the surge/heave/pitch rows and columns of the 6-DOF M and B, and
 :func:`generalized_force`, :func:`f_full`, :func:`f_reduced` and :func:`jacobian_reduced`
 evaluate the 6-DOF equations with v = p = r = 0 and φ = ψ = 0. The paper's controllers
-(eq. 20–26) read this view; nothing here writes the equations a second time except the
-small 3×3 matrix helpers the controllers' derivations name (C, D, g), which a test checks
-against the 6-DOF model.
+(eq. 20–26) read this view; nothing here writes the equations a second time (the
+controllers' own nominal model, control/nominal.py, is checked against it by a test).
 
 All functions are pure: they read a :class:`VerticalModel` (constants precomputed once
 from :class:`~mares_logs.vehicle.params.VehicleParams`) and return new arrays.
@@ -51,6 +50,7 @@ import numpy as np
 from . import _kernels6 as K6
 from .model import ReducedModel, SixDofModel
 from .model import generalized_force as generalized_force6
+from .model import restoring as restoring6
 from .params import VehicleParams
 
 # indices into the full simulation state x = [z, θ, u, w, q]
@@ -154,36 +154,10 @@ def allocation(p: VehicleParams, six: SixDofModel | None = None) -> np.ndarray:
     return P
 
 
-def coriolis(nu: np.ndarray, mdl: VerticalModel) -> np.ndarray:
-    """C(ν) (3×3), rigid-body part, in a factorisation with C(ν)ν as in the module doc."""
-    u, w, q = nu
-    m = mdl.m
-    return np.array([
-        [0.0, 0.0, m * (w - mdl.x_G * q)],
-        [0.0, 0.0, -m * (u + mdl.z_G * q)],
-        [0.0, 0.0, m * (mdl.z_G * w + mdl.x_G * u)],
-    ])
-
-
-def damping(nu: np.ndarray, mdl: VerticalModel) -> np.ndarray:
-    """D(ν) (3×3) such that −D(ν)ν is the hydrodynamic force vector of the module doc."""
-    u, w, q = nu
-    return -np.array([
-        [mdl.X_uu * abs(u), 0.0, 0.0],
-        [0.0, mdl.Z_w + mdl.Z_ww * abs(w) + mdl.Z_uw * u, mdl.Z_qq * abs(q) + mdl.Z_uq * u],
-        [0.0, mdl.M_ww * abs(w) + mdl.M_uw * u, mdl.M_q + mdl.M_qq * abs(q) + mdl.M_uq * u],
-    ])
-
-
 def restoring(theta: float, mdl: VerticalModel) -> np.ndarray:
-    """g(θ) (3,): restoring forces and moment of weight and buoyancy."""
-    s, c = np.sin(theta), np.cos(theta)
-    W, B = mdl.W, mdl.B
-    return np.array([
-        (W - B) * s,
-        -(W - B) * c,
-        (mdl.z_G * W - mdl.z_B * B) * s + (mdl.x_G * W - mdl.x_B * B) * c,
-    ])
+    """g(θ) (3,): restoring forces and moment of weight and buoyancy (surge, heave, pitch rows
+    of the 6-DOF g(η) at φ = 0)."""
+    return restoring6(np.array([0.0, 0.0, 0.0, 0.0, theta, 0.0]), mdl.six)[_VP]
 
 
 def _six(nu: np.ndarray, theta: float) -> tuple[np.ndarray, np.ndarray]:
