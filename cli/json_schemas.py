@@ -53,6 +53,10 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
         "mission": S, "fault": O, "detection": O, "switch_s": N, "window_s": A, "reading": O, "true_depth": O,
         "logged_reading_peak_to_peak_m": N, "surge_mean_mps": N, "pitch_mean_rad": N,
         "pitch_peak_to_peak_rad": N, "bow_saturated_fraction": N, "written": S}),
+    "diagnose.fit_vehicle": ("mares-analyze diagnose LOG --fit-vehicle --json", {
+        "source": S, "vehicle": S, "status": S, "reason": S, "span_s": A, "fitted_s": N, "windows": I,
+        "dofs": A, "parameters": O, "residual_rms": O, "judgements": A, "warnings": A, "notes": A, "config": S,
+        "vehicle_file": ANY}),
     "diagnose": ("mares-analyze diagnose LOG --json", {
         "source": S, "status": S, "reason": S, "findings": A, "parameters": O, "depth_offset_m": N,
         "depth_offset_se_m": N, "depth_offset_note": S, "attribution": O, "improvement": O,

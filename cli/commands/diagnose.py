@@ -32,7 +32,8 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument(
         "--settings",
         metavar="FILE",
-        help="diagnosis TOML (windows, identifiability, attribution; default: shipped diagnose.toml)",
+        help="diagnosis TOML (windows, identifiability, attribution; default: shipped diagnose.toml); with "
+        "--fit-vehicle the calibration TOML (default: shipped calibrate.toml)",
     )
     p.add_argument(
         "-o",
@@ -40,12 +41,100 @@ def register(sub) -> argparse.ArgumentParser:
         metavar="FILE",
         help="write the corrected vehicle file here (loadable with --vehicle by every command)",
     )
+    p.add_argument(
+        "--fit-vehicle",
+        action="store_true",
+        help=(
+            "calibrate the vehicle file on this log, which you know to be healthy (any thruster layout: "
+            "BlueROV2, Heavy, MARES): buoyancy, trim, damping and added mass per measured DOF, then effective "
+            "thruster gains; write it with -o and use it with `fdi --vehicle FILE` (docs/calibration.md)"
+        ),
+    )
+    p.add_argument(
+        "--span",
+        metavar="START:END",
+        help="with --fit-vehicle: fit only this healthy part of the log, frame time in seconds (e.g. 20:300; "
+        "either side may be empty)",
+    )
+    p.add_argument(
+        "--cross-validate",
+        action="store_true",
+        help="with --fit-vehicle: calibrate on the first half of the span, judge the second half with the file's and "
+        "the calibrated values (NIS/dof and verdict on both halves)",
+    )
     p.add_argument("--json", action="store_true", help="machine-readable output on stdout")
     p.set_defaults(func=run)
     return p
 
 
+def _span(text: str | None, frame) -> tuple[float, float] | None:
+    from mares_logs.errors import InputError
+
+    if not text:
+        return None
+    t = frame.data["t_s"]
+    try:
+        a, b = text.split(":")
+        lo = float(a) if a.strip() else float(t.iloc[0])
+        hi = float(b) if b.strip() else float(t.iloc[-1])
+    except ValueError:
+        raise InputError(f"--span {text!r}: expected START:END in seconds, e.g. 20:300") from None
+    if not hi > lo:
+        raise InputError(f"--span {text!r}: END must be after START")
+    return lo, hi
+
+
+def run_fit_vehicle(args) -> int:
+    from mares_logs.analysis.calibrate import calibrate_vehicle, calibration_header, halves, load_calibrate_config
+    from mares_logs.analysis.vehicle_file import write_corrected_vehicle
+    from mares_logs.estimation import load_analysis_config
+    from mares_logs.vehicle import load_vehicle
+
+    ana = load_analysis_config(args.config)
+    cfg = load_calibrate_config(args.settings)
+    show = want_progress(args)
+    with progress_bar(show, "reading") as prog:
+        frame = load_log(args, args.log, prog)
+    vp = load_vehicle(_vehicle_name(args, frame))
+    span = _span(args.span, frame)
+    holdout = None
+    if args.cross_validate:
+        first, second = halves(frame, span)
+        span, holdout = first, second
+    with progress_bar(show, "calibrating") as prog:
+        cal = calibrate_vehicle(frame, vp, ana, cfg, span_s=span, holdout_s=holdout)
+    written = None
+    if args.output and cal.status == "ok" and cal.vehicle is not None:
+        written = write_corrected_vehicle(args.output, vp, cal.vehicle, calibration_header(cal, str(args.log)))
+        load_vehicle(written)  # what we hand out must load
+    if args.json:
+        d = cal.to_dict()
+        d["vehicle_file"] = str(written) if written else None
+        print_json(d, "diagnose.fit_vehicle")
+    else:
+        print("\n".join(cal.summary_lines()))
+        if written:
+            print(f"calibrated vehicle file: {written} (use it: mares-analyze fdi LOG --vehicle {written})")
+        elif args.output:
+            print(f"no vehicle file written ({Path(args.output).name}): no calibration")
+    return 0 if cal.status == "ok" else 1
+
+
+def _vehicle_name(args, frame) -> str:
+    """--vehicle if given, else what an ArduSub log says it is (as fdi does), else the default."""
+    if args.vehicle:
+        return args.vehicle
+    name = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle", {}).get("name")
+    return name or "mares"
+
+
 def run(args) -> int:
+    if args.fit_vehicle:
+        return run_fit_vehicle(args)
+    if args.span or args.cross_validate:
+        from mares_logs.errors import InputError
+
+        raise InputError("--span and --cross-validate go with --fit-vehicle")
     from mares_logs.analysis import diagnose, header_lines, load_diagnose_config, write_corrected_vehicle
     from mares_logs.estimation import load_analysis_config
     from mares_logs.vehicle import load_vehicle

@@ -26,7 +26,7 @@ def _changes(nominal: VehicleParams, corrected: VehicleParams) -> dict[tuple[str
         a, b = np.atleast_1d(np.asarray(a, float)), np.atleast_1d(np.asarray(b, float))
         return bool(np.any(np.abs(a - b) > 1e-12 * np.maximum(1.0, np.abs(a))))
 
-    for key in ("buoyancy_margin_n", "r_G_m"):
+    for key in ("buoyancy_margin_n", "r_G_m", "r_B_m"):
         old, new = getattr(nominal.rigid_body, key), getattr(corrected.rigid_body, key)
         if differ(old, new):
             want[("rigid_body", key)] = (old, new)

@@ -523,3 +523,13 @@ def reduced_rk4_windows(P, R, i_s, i_b, n_thr, xs, x0, lag0, k0, nsteps, offset,
             out[o + j + 1, 1] = x[1]
             out[o + j + 1, 2] = x[3]
     return ok
+
+
+# --- the equation of motion along a recorded trajectory (vehicle calibration) ------------------
+@njit(cache=True)
+def tau_series(eta, nu, f_eff, P, out):
+    """out[k] = τ(η_k, ν_k, f_k) = −C(ν)ν − D(ν)ν − g(η) + B f (6,) for every row k: the
+    right-hand side of M ν̇ = τ along a recorded trajectory (mares_logs.analysis.calibrate)."""
+    tau_ext = np.zeros(6)
+    for k in range(eta.shape[0]):
+        generalized_force(eta[k], nu[k], f_eff[k], tau_ext, 1.0, P, out[k])
