@@ -110,6 +110,9 @@ class DetectorConfig:
     # N-thruster stage (fdi_n): median |γ| of the thrusters not named by an event, over its evidence,
     # above this says no single fault explains the data: model mismatch (measured: README's table)
     max_healthy_gamma: float = field(default=0.5, metadata={config.OMIT_DEFAULT: True})
+    # N-thruster stage (fdi_n): a δ excursion becomes a FAULT only once the identified thruster's γ is
+    # above this with 95 % confidence (a loss of at least this fraction); before that it is unconfirmed
+    min_confirmed_gamma: float = field(default=0.25, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         if self.mode not in MODES:

@@ -92,12 +92,15 @@ class DetectionN:
     active: np.ndarray  # (T, M) thruster commanded (|f| ≥ idle_force_n)
     thrusters: tuple[str, ...]
     undecidable_reasons: list[str] = field(default_factory=list)
+    # δ excursions whose thruster's γ never cleared [detector] min_confirmed_gamma: not faults
+    unconfirmed: list[FaultEventN] = field(default_factory=list)
 
     def undecidable_fraction(self) -> float:
         return float(1.0 - self.decidable.mean()) if self.decidable.size else 1.0
 
     def to_dict(self) -> dict:
         return {"events": [asdict(e) for e in self.events], "thrusters": list(self.thrusters),
+                "unconfirmed_events": [asdict(e) for e in self.unconfirmed],
                 "undecidable_fraction": self.undecidable_fraction(),
                 "undecidable_reasons": self.undecidable_reasons,
                 "peak_delta": float(np.nanmax(self.delta)) if np.isfinite(self.delta).any() else None}
@@ -167,6 +170,7 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
     else:
         stat, thr = integrate_excess(t, delta, cfg.delta_threshold, cfg.forgetting_time_s), cfg.integral_threshold_s
     events: list[FaultEventN] = []
+    unconfirmed: list[FaultEventN] = []
     k, T = 0, t.size
     while k < T:
         if not (decidable[k] and stat[k] > thr):
@@ -189,6 +193,7 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
         span = np.arange(det_k, end_k + 1)
         ev_mask = decidable[span] & (delta[span] > cfg.delta_threshold)
         evid = span[ev_mask]
+        confirm_k = _confirmation(trace, act, evid, cfg.min_confirmed_gamma)
         ik = int(evid[-1]) if evid.size else det_k
         pk = int(span[np.argmax(delta[span])])
         d2 = hypothesis_distances(trace.gamma[ik], trace.p_gamma[ik])
@@ -202,10 +207,24 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
         g = float(trace.gamma[ik, best])
         s = math.sqrt(max(float(trace.p_gamma[ik, best, best]), 0.0))
         dt = np.diff(t, prepend=t[0])
-        events.append(FaultEventN(
-            onset_s=float(t[onset_k]), detected_s=float(t[det_k]), end_s=float(t[end_k]),
+        (events if confirm_k is not None else unconfirmed).append(FaultEventN(
+            onset_s=float(t[onset_k]), detected_s=float(t[confirm_k if confirm_k is not None else det_k]),
+            end_s=float(t[end_k]),
             thruster=trace.thrusters[best], ambiguity=amb, ambiguity_reason=why, identified_s=float(t[ik]),
             gamma=g, gamma_ci95=(g - 1.96 * s, g + 1.96 * s), peak_delta=float(delta[pk]), peak_s=float(t[pk]),
             evidence_s=float(dt[evid].sum()) if evid.size else 0.0))
         k = end_k + 1
-    return DetectionN(events, delta, delta_i, stat, decidable, active, trace.thrusters, reasons)
+    return DetectionN(events, delta, delta_i, stat, decidable, active, trace.thrusters, reasons, unconfirmed)
+
+
+def _confirmation(trace: TraceN, act: np.ndarray, evid: np.ndarray, min_gamma: float) -> int | None:
+    """First evidence step at which the closest single-fault hypothesis's γ is above
+    ``min_gamma`` with 95 % confidence (γ − 1.96 σ > min_gamma), else None: a δ excursion is a
+    fault only once the filter is sure a thruster lost at least that fraction."""
+    for k in evid:
+        d2 = hypothesis_distances(trace.gamma[k], trace.p_gamma[k])
+        d2 = np.where(act[k], d2, np.inf) if act[k].sum() >= 2 else d2
+        b = int(np.argmin(d2))
+        if trace.gamma[k, b] - 1.96 * math.sqrt(max(float(trace.p_gamma[k, b, b]), 0.0)) > min_gamma:
+            return int(k)
+    return None

@@ -142,6 +142,11 @@ def format_summary_n(res: FdiResultN) -> str:
     for e in det.events:
         if e.ambiguity_reason:
             lines.append(f"  ambiguity: {e.ambiguity_reason}")
+    for e in det.unconfirmed:
+        lines.append(f"  unconfirmed (not a fault): δ above threshold at t={e.onset_s:.1f}–{e.end_s:.1f} s, peak "
+                     f"{e.peak_delta:.1f}, but γ_{e.thruster} = {e.gamma:.2f} [{e.gamma_ci95[0]:.2f}, "
+                     f"{e.gamma_ci95[1]:.2f}] never cleared {res.config.detector.min_confirmed_gamma:g} "
+                     "with 95 % confidence")
     g = tr.gamma[det.decidable] if det.decidable.any() else tr.gamma
     lines.append("γ median over decidable time: " + ", ".join(f"{n} {v:+.2f}" for n, v in
                                                             zip(tr.thrusters, np.median(g, axis=0))))
