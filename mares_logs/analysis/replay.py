@@ -86,11 +86,9 @@ def load_replay_config(path: str | Path | None = None) -> ReplayConfig:
     return config.load(ReplayConfig, path, default_file=DEFAULT_REPLAY_FILE, record_source=True)
 
 
-@dataclass(frozen=True)
-class ReplayMission(Mission):
-    """A mission built from a log: a :class:`Mission` that also starts at a logged pitch."""
-
-    initial_pitch_rad: float = 0.0
+#: A mission built from a log is a plain :class:`Mission` (it starts at the logged pitch through
+#: ``Mission.initial_pitch_rad``); the name is kept for callers.
+ReplayMission = Mission
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """Automatic reconfiguration inside the closed loop (paper sections III + IV; docs/method.md).
 
-:class:`Reconfigurer` is a :class:`~mares_logs.sim.closed_loop.Supervisor`: every control
+:class:`Reconfigurer` is a :class:`~mares_logs.control.supervision.Supervisor`: every control
 step it runs the augmented EKF causally (predict over the last step with the command that
 acted, update with the samples that arrived now: depth at its rate, θ and q at the AHRS
 rate) and a streaming form of the detector (:class:`StreamingDetector`). On the first
@@ -42,10 +42,10 @@ import numpy as np
 from ..estimation.config import AnalysisConfig, DetectorConfig
 from ..estimation.detector import identify
 from ..estimation.ekf import AugmentedEKF
-from ..sim.closed_loop import StepInput, SupervisorDecision
 from ..vehicle.params import VehicleParams
 from .base import Controller
 from .degraded_config import MODE_FOR_FAULTY
+from .supervision import StepInput, SupervisorDecision
 
 
 @dataclass(frozen=True)

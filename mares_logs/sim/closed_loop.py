@@ -9,9 +9,11 @@ Timing, per control step k (t_k = k·dt, dt = ``mission.control_dt_s``, default 
    and/or a message (this is where detection + reconfiguration plug in);
 3. the active controller returns f_cmd = [port, stbd, stern, bow]; it is saturated to the
    vehicle's limits and quantised like a logger stores it: that is what the log records;
-   before that, the mission's failsafe (``[safety]``) replaces the controller by
-   :class:`~mares_logs.control.abort.ThrustersOff` (mode "other") once |θ_AHRS| exceeds its
-   limit, and logs the abort as a message event;
+   before that, the mission's failsafes (``[safety]``, :class:`~mares_logs.sim.mission.Safety`)
+   replace the controller by :class:`~mares_logs.control.abort.ThrustersOff` (mode "other")
+   once |θ_AHRS| exceeds its limit, the depth reading exceeds ``max_depth_m`` or
+   |reading − z_d| has exceeded ``max_depth_error_m`` for ``max_depth_error_s``, and log the
+   abort as a message event (checked on new samples only);
 4. the plant integrates over [t_k, t_{k+1}] with f_cmd held (one RK4 step, plant.py), the
    faults' f_eff = a f + b held over the step.
 
@@ -25,7 +27,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -34,6 +36,7 @@ from .. import config
 from ..control.abort import ThrustersOff
 from ..control.base import Controller, Observation, Reference
 from ..control.normal import NormalController, load_gains
+from ..control.supervision import StepInput, Supervisor
 from ..frame import Frame, FrameMeta, Provenance, Signal, assemble
 from ..vehicle.dynamics import VerticalModel
 from ..vehicle.params import VehicleParams, load_vehicle
@@ -53,31 +56,6 @@ SURGE_SOURCE = "estimated"
 def qf(x: float, q: float) -> float:
     """Quantise x to a multiple of q, as a logger would store it (short JSON text)."""
     return round(round(x / q) * q, 10)
-
-
-# --- supervisor interface --------------------------------------------------------------
-@dataclass(frozen=True)
-class StepInput:
-    """What a supervisor sees at control step t_s."""
-
-    t_s: float
-    depth: tuple[float, float] | None  # (t_s, reading [m]) if a depth sample arrived now
-    ahrs: tuple[float, float] | None  # (θ [rad], q [rad/s]) if an AHRS sample arrived now
-    surge_mps: float  # latest surge speed the vehicle knows
-    previous_command_n: np.ndarray  # [port, stbd, stern, bow] that acted over [t − dt, t]
-    mode: str  # mode of the active controller
-    reference: Reference
-
-
-@dataclass(frozen=True)
-class SupervisorDecision:
-    controller: Controller | None = None  # switch to this controller (not reset by simulate)
-    surge_ref_mps: float | None = None  # hold this surge reference from now on
-    message: str | None = None  # logged as an event (kind "message")
-
-
-class Supervisor(Protocol):
-    def step(self, inp: StepInput) -> SupervisorDecision | None: ...
 
 
 # --- result ---------------------------------------------------------------------------
@@ -216,7 +194,7 @@ def simulate(
 
     z0 = (mission.initial_depth_m if mission.initial_depth_m is not None
           else floating_depth(pmdl.W, pmdl.B, pvp.rigid_body.diameter_m))
-    theta0 = float(getattr(mission, "initial_pitch_rad", 0.0))  # hook: replay starts from a logged pitch
+    theta0 = float(mission.initial_pitch_rad)
     s = [float(z0), theta0, float(mission.initial_surge_mps), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
     # logged samples (preallocated; filled in the loop)
@@ -242,7 +220,9 @@ def simulate(
     prev_cmd = np.zeros(4)
     mode = ctrl.mode
     report_every = max(1, n // 100)
-    pitch_limit = mission.safety.max_abs_pitch_rad
+    safety = mission.safety
+    pitch_limit, depth_limit, err_limit = safety.max_abs_pitch_rad, safety.max_depth_m, safety.max_depth_error_m
+    err_since = math.nan  # since when |depth reading − z_d| > max_depth_error_m (NaN: not now)
     aborted = False
 
     for k in range(n + 1):
@@ -285,12 +265,26 @@ def simulate(
                                   r.pitch_rate_rad_s, surge_override, 0.0)
                 if dec.controller is not None:
                     ctrl = dec.controller
-        if (not aborted and pitch_limit is not None and new_ahrs is not None
-                and abs(th_held) > pitch_limit):
-            aborted = True
-            ctrl = ThrustersOff()
-            events.append((k * dt_ns, "message",
-                           f"abort: |pitch| > {math.degrees(pitch_limit):.0f} deg, thrusters off"))
+        if not aborted:
+            why = None
+            if pitch_limit is not None and new_ahrs is not None and abs(th_held) > pitch_limit:
+                why = f"|pitch| > {math.degrees(pitch_limit):.0f} deg"
+            elif new_depth is not None:
+                err = abs(depth_held - r.depth_m)
+                if depth_limit is not None and depth_held > depth_limit:
+                    why = f"depth {depth_held:.2f} m > max_depth_m = {depth_limit:g} m"
+                elif err_limit is not None and err > err_limit:
+                    if math.isnan(err_since):
+                        err_since = t
+                    if t - err_since >= safety.max_depth_error_s - 1e-9:
+                        why = (f"|depth − z_d| = {err:.2f} m > {err_limit:g} m for "
+                               f"{safety.max_depth_error_s:g} s")
+                else:
+                    err_since = math.nan
+            if why is not None:
+                aborted = True
+                ctrl = ThrustersOff()
+                events.append((k * dt_ns, "message", f"abort: {why}, thrusters off"))
         if ctrl.mode != mode or k == 0 or k % nm == 0:
             # mode reports: periodic (heartbeat-like) and at every change; the frame's
             # mode_change events are derived from them, as ingest derives them

@@ -36,8 +36,11 @@ Layout (every key optional except ``name``, ``duration_s`` and ``[reference]``):
     [waves]                              # see mares_logs/sim/disturbances.py
     period_s = [6.0]; heave_amplitude_n = [4.0]; pitch_amplitude_nm = [0.5]
 
-    [safety]                             # failsafe: thrusters off when |θ| > limit (AHRS reading)
-    max_abs_pitch_rad = 0.7854
+    [safety]                             # failsafes: thrusters off when |θ| > limit (AHRS reading),
+    max_abs_pitch_rad = 0.7854           # the depth reading > max_depth_m, or |reading − z_d| >
+    max_depth_m = 10.0                   # max_depth_error_m for max_depth_error_s (Safety)
+    max_depth_error_m = 2.0
+    max_depth_error_s = 10.0
 
     [controller]                         # overrides of data/controller_normal.toml
 """
@@ -153,13 +156,36 @@ class Waves:
 
 @dataclass(frozen=True)
 class Safety:
-    """Mission-level failsafe: abort (all thrusters off, mode "other") when |θ| exceeds a limit."""
+    """Mission-level failsafes: abort (all thrusters off, mode "other"; a positively buoyant
+    vehicle then floats up) when, on what the vehicle measures,
+
+    * the AHRS pitch |θ| exceeds ``max_abs_pitch_rad``;
+    * the depth reading exceeds ``max_depth_m`` (None: no limit);
+    * |depth reading − z_d| has stayed above ``max_depth_error_m`` for ``max_depth_error_s``
+      (None: off). Default 2 m for 10 s: a controller that lost depth (a second, unhandled
+      fault; a wrong reconfiguration) is stopped before the vehicle is lost, while a descent the
+      controller is following never trips it (the reference is blended, the errors of the
+      shipped missions stay under 1 m).
+
+    Each abort is logged as a message event ("abort: ...").
+    """
 
     max_abs_pitch_rad: float | None = 0.7854  # 45° by default; a large value disables it
+    # (added later: left out of the recorded mission table at their defaults, so the logs of
+    # missions that do not set them, e.g. the shipped samples, record the same JSON as before)
+    max_depth_m: float | None = field(default=None, metadata={config.OMIT_DEFAULT: True})
+    max_depth_error_m: float | None = field(default=2.0, metadata={config.OMIT_DEFAULT: True})
+    max_depth_error_s: float = field(default=10.0, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         if self.max_abs_pitch_rad is not None and not self.max_abs_pitch_rad > 0:
             raise ValueError("safety.max_abs_pitch_rad must be > 0")
+        if self.max_depth_m is not None and not self.max_depth_m > 0:
+            raise ValueError("safety.max_depth_m must be > 0")
+        if self.max_depth_error_m is not None and not self.max_depth_error_m > 0:
+            raise ValueError("safety.max_depth_error_m must be > 0")
+        if not self.max_depth_error_s >= 0:
+            raise ValueError("safety.max_depth_error_s must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -174,6 +200,7 @@ class Mission:
     vehicle: str = ""
     initial_depth_m: float | None = None
     initial_surge_mps: float = 0.0
+    initial_pitch_rad: float = field(default=0.0, metadata={config.OMIT_DEFAULT: True})  # a replay starts at a logged pitch
     faults: tuple[Fault, ...] = ()
     plant: PlantErrors = field(default_factory=PlantErrors)
     sensors: SensorSettings = field(default_factory=SensorSettings)
