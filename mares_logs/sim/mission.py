@@ -200,7 +200,8 @@ class Mission:
     vehicle: str = ""
     initial_depth_m: float | None = None
     initial_surge_mps: float = 0.0
-    initial_pitch_rad: float = field(default=0.0, metadata={config.OMIT_DEFAULT: True})  # a replay starts at a logged pitch
+    # a replay starts at a logged pitch (left out of the recorded table at its default)
+    initial_pitch_rad: float = field(default=0.0, metadata={config.OMIT_DEFAULT: True})
     faults: tuple[Fault, ...] = ()
     plant: PlantErrors = field(default_factory=PlantErrors)
     sensors: SensorSettings = field(default_factory=SensorSettings)
