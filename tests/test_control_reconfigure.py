@@ -3,6 +3,8 @@ controller switches to the one-thruster mode that does without the faulty thrust
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -25,8 +27,8 @@ def test_stern_fault_switches_to_bow_only_within_seconds_and_raises_surge(paper_
     det = sup.detection
     assert det is not None and det.thruster == "stern" and det.mode == "bow_only"
     assert 20.0 < det.detected_s < 20.0 + 8.0  # fault at t = 20 s
-    # identification at the largest δ within identify_window_s, then the switch
-    assert det.switched_s == pytest.approx(det.detected_s + sup.detector.cfg.identify_window_s, abs=0.021)
+    # the switch waits for the confirmation window (no waves in it would be the same)
+    assert det.switched_s == pytest.approx(det.detected_s + sup.settings.confirm_s, abs=0.021)
     tm, mode = res.frame.series("mode")
     assert set(mode[tm < det.switched_s - 0.05]) == {"normal"}
     assert set(mode[tm > det.switched_s + 0.05]) == {"bow_only"}
@@ -79,8 +81,13 @@ def test_streaming_detector_waits_for_warmup_and_skips_idle_thrusters():
     assert not d.step(1.0, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"))  # warm-up
     assert not d.step(2.5, 10.0, (1.0, 0.1), ("depth_m", "pitch_rad"))  # bow idle: undecidable
     assert not d.step(2.55, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"), theta_rad=1.0)  # |θ| > max
-    assert not d.step(2.58, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"), z_m=0.05)  # at the surface
     assert d.step(2.6, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"))
+    # at the surface, and surface_settle_s after it (as offline)
+    d = StreamingDetector(replace(cfg, surface_settle_s=5.0))
+    d.step(0.0, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"))
+    assert not d.step(2.58, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"), z_m=0.05)
+    assert not d.step(7.5, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"), z_m=1.0)  # settling
+    assert d.step(7.6, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"), z_m=1.0)
     d = StreamingDetector(cfg, vertical_limit_n=15.0)
     d.step(0.0, 10.0, (1.0, 1.0), ("depth_m", "pitch_rad"))
     assert not d.step(3.0, 10.0, (15.0, -15.0), ("depth_m", "pitch_rad"))  # both saturated

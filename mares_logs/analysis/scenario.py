@@ -121,7 +121,8 @@ def run_reconfiguration(mission: Mission, vehicle: VehicleParams | None = None,
     analysis = analysis if analysis is not None else load_analysis_config()
     normal = normal if normal is not None else load_gains(overrides=mission.controller)
     ctrls = build_controllers(mdl, degraded, normal)
-    sup = Reconfigurer(vp, {m: c for m, c in ctrls.items() if m != "normal"}, analysis)
+    sup = Reconfigurer(vp, {m: c for m, c in ctrls.items() if m != "normal"}, analysis,
+                       settings=degraded.supervisor)
     res = simulate(mission, vp, controller=ctrls["normal"], supervisor=sup, progress=progress)
     det = sup.detection.to_dict() if sup.detection else None
     switch = sup.detection.switched_s if sup.detection else None

@@ -117,8 +117,35 @@ class ModeSettings:
 
 
 @dataclass(frozen=True)
+class SupervisorSettings:
+    """When the in-loop supervisor (control/reconfigure.py) acts on a decision (``[supervisor]``)."""
+
+    confirm_s: float = 2.0  # trailing window of evidence a switch needs [s]
+    wave_confirm_s: float = 2.0  # ... when a step of it was wave-affected [s]
+    min_evidence_fraction: float = 0.5  # share of the window decidable with δ > δ_thr
+    min_agreement: float = 0.8  # share of that evidence pointing at the same thruster
+    min_switch_gamma: float = 0.5  # the identified thruster's γ 95 % lower bound must reach this
+    shown_faulty_gamma: float = 0.7  # a switched-off thruster counts as shown faulty at this bound (no waves)
+    lost_depth_error_m: float = 1.0  # one-thruster mode: a second fault also needs |depth − z_d| above this
+    lost_depth_s: float = 3.0  # ... for this long [s]
+
+    def __post_init__(self):
+        if not self.lost_depth_error_m > 0:
+            raise ValueError(f"lost_depth_error_m must be > 0, is {self.lost_depth_error_m}")
+        for n in ("confirm_s", "wave_confirm_s", "lost_depth_s"):
+            if not getattr(self, n) >= 0:
+                raise ValueError(f"{n} must be >= 0, is {getattr(self, n)}")
+        for n in ("min_evidence_fraction", "min_agreement"):
+            if not 0 <= getattr(self, n) <= 1:
+                raise ValueError(f"{n} must be in [0, 1], is {getattr(self, n)}")
+        if self.wave_confirm_s < self.confirm_s:
+            raise ValueError(f"wave_confirm_s = {self.wave_confirm_s:g} must be >= confirm_s = {self.confirm_s:g}")
+
+
+@dataclass(frozen=True)
 class DegradedConfig:
     gains: DegradedGains = field(default_factory=DegradedGains)
+    supervisor: SupervisorSettings = field(default_factory=SupervisorSettings)
     bow_only: ModeSettings = field(default_factory=ModeSettings)
     stern_only: ModeSettings = field(default_factory=ModeSettings)
     source: str = ""
