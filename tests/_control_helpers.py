@@ -23,12 +23,14 @@ def transit_mission(z0: float, z_d: float, duration_s: float = 60.0, u: float = 
                                   sensors=sensors, **extra))
 
 
-def run_one_thruster(mode: str, mission, overrides: dict | None = None):
+def run_one_thruster(mode: str, mission, overrides: dict | None = None, heave_filter_s: float | None = None):
     """Simulate ``mission`` with the ``mode`` controller recording its internals; (result, controller)."""
     vp = load_vehicle()
     mdl = VerticalModel.from_params(vp)
     cfg = load_degraded_config(model=mdl, overrides=overrides)
-    c = OneThrusterController(mdl, mode, cfg.gains, required_surge_mps=cfg.mode(mode).required_surge_mps)
+    c = OneThrusterController(mdl, mode, cfg.gains, required_surge_mps=cfg.mode(mode).required_surge_mps,
+                              heave_filter_s=heave_filter_s if heave_filter_s is not None
+                              else cfg.mode(mode).heave_filter_s)
     c.history = []
     res = simulate(mission, vp, controller=c)
     return res, c

@@ -124,16 +124,25 @@ def test_theta_d_rate_is_the_time_derivative_along_a_trajectory():
     tt = np.array([s[0] for s in states])
     th_d = np.array([s[1] for s in states])
     rate = np.array([s[2] for s in states])
-    assert not any(s[3] for s in states)
+    # (the argument enters the smooth clip's limited region on this trajectory: the chain rule
+    # through it, and σ̇ held by the anti-windup, keep the analytic rate exact there too)
     numeric = np.gradient(th_d, tt)
     inner = slice(10, -10)
     assert np.max(np.abs(numeric[inner] - rate[inner])) < 1e-3 * max(1e-3, np.max(np.abs(rate)))
 
 
 def test_arcsin_argument_is_clipped_and_small_surge_is_guarded():
-    far = virtual_pitch(-5.0, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, G)
+    hard = replace(G, clip="hard")
+    far = virtual_pitch(-5.0, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, hard)
     assert far.clipped and far.theta_d_rad == pytest.approx(-G.theta_max_rad)
     assert far.theta_d_rate_rad_s == 0.0
+    # the smooth clip: inside ±θ_max, identity below the knee
+    for e in (-5.0, -50.0):
+        soft = virtual_pitch(e, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, G)
+        assert soft.clipped and -G.theta_max_rad < soft.theta_d_rad < -math.asin(G.clip_knee * math.sin(
+            G.theta_max_rad))
+    near = virtual_pitch(-0.1, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, G)
+    assert near.theta_d_rad == virtual_pitch(-0.1, 0.0, 0.0, 0.0, 0.8, 0.0, 0.0, 0.0, hard).theta_d_rad
     stopped = virtual_pitch(-0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, G)
     at_umin = virtual_pitch(-0.1, 0.0, 0.0, 0.0, G.u_min_mps, 0.0, 0.0, 0.0, G)
     assert math.isfinite(stopped.theta_d_rad) and stopped.theta_d_rad == pytest.approx(at_umin.theta_d_rad)
@@ -252,3 +261,65 @@ def test_nose_sensor_lever_arm_offsets_the_true_depth_unless_corrected():
     assert th < 0
     assert _steady_error(plain) == pytest.approx(0.7 * math.sin(th), abs=0.02)
     assert abs(_steady_error(fixed)) < 0.01
+
+
+# --- issue 19: anti-windup, bumpless clip release, reference governor, noise ------------------
+def _step_mission(dz: float, quiet: bool = True):
+    """Hold 1.0 m at 0.8 m/s for 30 s (σ settles at its trim value), then a sharp step of z_d."""
+    from _control_helpers import QUIET_SENSORS
+
+    from mares_logs.sim.mission import mission_from_dict
+
+    sensors = dict(QUIET_SENSORS, depth_x_m=0.0) if quiet else {}
+    return mission_from_dict(dict(
+        name="step", duration_s=90.0, initial_depth_m=1.0, initial_surge_mps=0.8, plant={"buoyancy_delta_n": 2.0},
+        reference=dict(t_s=[0.0, 30.0, 30.02], depth_m=[1.0, 1.0, 1.0 + dz], surge_mps=[0.8] * 3, blend_s=0.0),
+        sensors=sensors))
+
+
+def _overshoot(res, z_final: float) -> float:
+    tr = res.truth
+    return float(tr["z"][tr["t_s"] > 30.0].max() - z_final)
+
+
+@pytest.mark.parametrize("mode", ["bow_only", "stern_only"])
+@pytest.mark.parametrize("dz", [0.5, 1.0, 2.0])
+def test_depth_steps_overshoot_by_at_most_10_cm(mode, dz):
+    res, _ = run_one_thruster(mode, _step_mission(dz))
+    assert _overshoot(res, 1.0 + dz) <= 0.10
+    assert abs(res.truth["z"].iloc[-1] - (1.0 + dz)) < 0.05  # and it gets there
+
+
+def test_without_the_governor_and_anti_windup_stern_only_overshoots():
+    """The same step with the former law (hard clip, no anti-windup, no governor): > 10 cm."""
+    res, _ = run_one_thruster("stern_only", _step_mission(1.0),
+                              {"reference_governor": False, "anti_windup": False, "clip": "hard"})
+    assert _overshoot(res, 2.0) > 0.10
+
+
+def test_smooth_clip_releases_without_a_jump_and_anti_windup_holds_sigma():
+    """From 1 m below the reference at t = 0 (the governor starts at z_d, so the argument is
+    limited): with the hard clip θ̇_d jumps at release; with the smooth one it does not, and
+    σ is held while the argument is limited."""
+    m = transit_mission(1.0, 3.0, duration_s=60.0)
+    _, hard = run_one_thruster("bow_only", m, {"clip": "hard", "anti_windup": False})
+    _, soft = run_one_thruster("bow_only", m)
+    jump = [float(np.max(np.abs(np.diff([h.theta_d_rate_rad_s for h in c.history])))) for c in (hard, soft)]
+    assert any(h.clipped for h in soft.history) and any(h.clipped for h in hard.history)
+    assert jump[0] > 0.1 and jump[1] < 0.02
+    sig = [max(abs(h.sigma_m) for h in c.history) for c in (hard, soft)]
+    assert sig[1] < 0.6 * sig[0]
+
+
+def test_stern_only_command_noise_is_comparable_to_bow_only():
+    """Hold at 1.5 m with the vehicle file's sensor noise: the stern-only command used to carry
+    3× the bow-only noise (depth noise through ŵ in θ̇_d); the stern mode's heave_filter_s
+    brings it within 1.3×. Without the filter the ratio is back above 2."""
+    m = transit_mission(1.5, 1.5, duration_s=60.0, quiet=False, lever_arm_m=None)
+    std = {}
+    for mode, col, hf in (("bow_only", "f_cmd_bow", None), ("stern_only", "f_cmd_stern", None),
+                          ("stern_raw", "f_cmd_stern", 0.0)):
+        res, _ = run_one_thruster(mode.replace("_raw", "_only"), m, heave_filter_s=hf)
+        std[mode] = float(np.std(res.truth[col].to_numpy()[1000:]))
+    assert std["stern_only"] < 1.3 * std["bow_only"]
+    assert std["stern_raw"] > 2.0 * std["bow_only"]

@@ -115,27 +115,53 @@ def virtual_pitch(e_z: float, sigma: float, zd_dot: float, zd_ddot: float, u: fl
     n_ = zd_dot - g.k_z_m_s * tnh
     a = -n_ / u_eff
     a_max = math.sin(g.theta_max_rad)
-    clipped = abs(a) > a_max
-    a_c = min(max(a, -a_max), a_max)
+    a_c, da_c = clip_argument(a, a_max, g.clip, g.clip_knee)
+    clipped = abs(a) > a_max  # the argument is beyond its limit
     e_z_dot = -u * math.sin(theta) + w * math.cos(theta) - zd_dot
     sigma_dot = (-g.k_sigma_per_s * sigma + mu * tnh) if g.integrator else 0.0
+    # anti-windup (CHOICE): where integrating pushes the argument outward (∂a/∂σ = K_z φ′/(μ u) > 0,
+    # so σ̇ of the sign of a), σ̇ is weighted by the limit's slope ∂a_c/∂a: full integration
+    # below the knee, σ held deep in the limit, continuous in between (and at σ̇ = 0)
+    if g.anti_windup and sigma_dot * a > 0:
+        sigma_dot *= da_c
     s_dot = e_z_dot + sigma_dot
     n_dot = zd_ddot - g.k_z_m_s * dphi(s / mu) * s_dot / mu
     a_dot = -n_dot / u_eff + u_dot * n_ / (u_eff * u_eff)
-    rate = 0.0 if clipped else a_dot / math.sqrt(1.0 - a_c * a_c)
+    rate = da_c * a_dot / math.sqrt(1.0 - a_c * a_c)
     return VirtualPitch(math.asin(a_c), rate, sigma_dot, clipped)
+
+
+def clip_argument(a: float, a_max: float, kind: str, knee: float) -> tuple[float, float]:
+    """The arcsin argument limited to ±a_max, and d(limited)/da.
+
+    ``hard``: clip(a, ±a_max), derivative 1 inside, 0 outside: θ̇_d jumps from 0 to ȧ/√(1 − a²)
+    when the clip releases (measured: 0 → 0.225 rad/s, the bow command +11.9 → −15 N).
+    ``smooth`` (C¹): identity up to the knee a_k = knee·a_max, then
+    a_k + (a_max − a_k) tanh((|a| − a_k)/(a_max − a_k)) with the sign of a: value and slope
+    are continuous at the knee and the slope fades to 0, so θ̇_d never jumps (bumpless release).
+    """
+    if kind == "hard":
+        return (min(max(a, -a_max), a_max), 0.0 if abs(a) > a_max else 1.0)
+    a_k = knee * a_max
+    x = abs(a)
+    if x <= a_k:
+        return a, 1.0
+    w = a_max - a_k
+    th = math.tanh((x - a_k) / w)
+    return math.copysign(a_k + w * th, a), 1.0 - th * th
 
 
 class OneThrusterController:
     """Depth and pitch with one vertical thruster (column ``thruster`` of P), surge with two."""
 
     def __init__(self, model: VerticalModel, mode: str, gains: DegradedGains | None = None,
-                 *, thruster: int | None = None, required_surge_mps: float = 0.8):
+                 *, thruster: int | None = None, required_surge_mps: float = 0.8, heave_filter_s: float = 0.0):
         self.mode = mode
         self.mdl = model
         self.gains = g = gains if gains is not None else DegradedGains()
         self.thruster = THRUSTER_OF_MODE[mode] if thruster is None else int(thruster)
         self.required_surge_mps = float(required_surge_mps)
+        self.heave_filter_s = float(heave_filter_s)
         self._b_i = check_effectiveness(model, self.thruster, g)  # S_q M⁻¹ P_vi [rad/s²/N]
         self._Sq_Minv = tuple(float(v) for v in model.M_inv[2, :])
         MiP = model.M_inv @ model.P  # S_q M⁻¹ P_h f_h = c_h f_h for f_port = f_stbd = f_h
@@ -156,9 +182,36 @@ class OneThrusterController:
         self._sigma_dot = 0.0
         self._x_f = math.nan  # low-pass state of θ̇_d (filtered derivative)
         self._t_last = math.nan
+        self._w_f = math.nan  # low-passed ŵ for θ̇_d
+        self._z_r = math.nan  # reference governor: z_r, ż_r
+        self._v_r = 0.0
         self.state: DegradedState | None = None
         if self.history is not None:
             self.history = []
+
+    def _govern(self, ref: Reference, dt: float) -> tuple[float, float, float]:
+        """(z_r, ż_r, z̈_r): the depth reference this mode can follow (``reference_governor``).
+
+        A critically damped second-order filter with saturations, ω = z̈_max/ż_max:
+        z̈_r = clip(ω² (z_d − z_r) + 2ω (ż_d − ż_r), ±z̈_max), ż_r clipped to ±ż_max, forward
+        Euler at the control step; z_r starts at z_d with ż_r = 0 (a reference that does not
+        change passes unchanged: linear near z_r = z_d, so no chatter there). Why: eq. 18's bound
+        K_z ≤ u − |ż_d|max assumes a bounded reference rate; a step in z_d (or a ramp faster than
+        the mode can dive) drives the arcsin argument into its limit and σ into windup."""
+        g = self.gains
+        if not g.reference_governor:
+            return ref.depth_m, ref.depth_rate_m_s, ref.depth_acc_m_s2
+        if math.isnan(self._z_r):
+            self._z_r, self._v_r = ref.depth_m, 0.0
+            return self._z_r, 0.0, 0.0
+        vmax, amax = g.depth_rate_max_m_s, g.depth_acc_max_m_s2
+        w = amax / max(vmax, 1e-9)
+        acc = min(max(w * w * (ref.depth_m - self._z_r) + 2.0 * w * (ref.depth_rate_m_s - self._v_r), -amax), amax)
+        v_new = min(max(self._v_r + acc * dt, -vmax), vmax)
+        acc = (v_new - self._v_r) / dt if dt > 0 else 0.0
+        self._v_r = v_new
+        self._z_r += v_new * dt
+        return self._z_r, self._v_r, acc
 
     def command(self, t: float, obs: Observation, ref: Reference) -> np.ndarray:
         g = self.gains
@@ -176,12 +229,18 @@ class OneThrusterController:
         if g.integrator and dt > 0:
             self._sigma += dt * self._sigma_dot
 
+        # reference governor: z_r follows z_d with |ż_r| ≤ ż_max, |z̈_r| ≤ z̈_max (module doc)
+        z_r, zr_dot, zr_ddot = self._govern(ref, dt)
         # step 1: virtual control θ_d and its analytic rate (eq. 20), ė_z with ŵ (or w = 0)
-        e_z = z_hat - ref.depth_m
-        w_k = w_hat if g.use_heave_estimate else 0.0
+        e_z = z_hat - z_r
+        # ŵ in ė_z (θ̇_d): low-passed with the mode's heave_filter_s (0 = as estimated)
+        if math.isnan(self._w_f) or self.heave_filter_s <= 0:
+            self._w_f = w_hat
+        elif dt > 0:
+            self._w_f += min(dt / self.heave_filter_s, 1.0) * (w_hat - self._w_f)
+        w_k = self._w_f if g.use_heave_estimate else 0.0
         u_dot = ref.surge_rate_m_s2 if u_meas >= g.u_min_mps else 0.0
-        vp = virtual_pitch(e_z, self._sigma, ref.depth_rate_m_s, ref.depth_acc_m_s2, u_meas, u_dot, th,
-                           w_k, g)
+        vp = virtual_pitch(e_z, self._sigma, zr_dot, zr_ddot, u_meas, u_dot, th, w_k, g)
         theta_d, theta_d_rate, clipped = vp.theta_d_rad, vp.theta_d_rate_rad_s, vp.clipped
         s = e_z + self._sigma
         self._sigma_dot = vp.sigma_dot_m_s
@@ -219,8 +278,9 @@ def one_thruster_controller(model: VerticalModel, mode: str, cfg: DegradedConfig
                             ) -> OneThrusterController:
     """The configured controller of ``mode`` ("bow_only" or "stern_only")."""
     cfg = cfg if cfg is not None else load_degraded_config(model=model)
-    return OneThrusterController(model, mode, cfg.gains,
-                                 required_surge_mps=cfg.mode(mode).required_surge_mps)
+    ms = cfg.mode(mode)
+    return OneThrusterController(model, mode, cfg.gains, required_surge_mps=ms.required_surge_mps,
+                                 heave_filter_s=ms.heave_filter_s)
 
 
 def bow_only(model: VerticalModel, cfg: DegradedConfig | None = None) -> OneThrusterController:

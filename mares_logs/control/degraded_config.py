@@ -58,6 +58,8 @@ def _dtanh(x: float) -> float:
 
 #: φ of eq. 17 and its derivative φ′, by name (resolved by the config, never per thruster).
 SIGMOIDS = {"tanh": (math.tanh, _dtanh), "sat": (_sat, _dsat)}
+#: limits of the arcsin argument of eq. 20 (control/degraded.py: clip_argument)
+CLIPS = ("smooth", "hard")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,11 @@ class DegradedGains:
     depth_filter_beta: float = 0.03
     use_measured_w: bool = True
     correct_depth_lever_arm: bool = False
+    clip: str = "smooth"  # "smooth" (C¹, bumpless release) or "hard" (the former clip)
+    clip_knee: float = 0.8  # smooth clip: identity up to this fraction of sin θ_max
+    anti_windup: bool = True  # hold σ while the argument is limited and σ̇ pushes further in
+    reference_governor: bool = True  # z_d shaped to |ż| ≤ depth_rate_max_m_s, |z̈| ≤ depth_acc_max_m_s2
+    depth_acc_max_m_s2: float = 0.05
 
     def __post_init__(self):
         if not 0 < self.epsilon < 1:
@@ -91,12 +98,16 @@ class DegradedGains:
         if self.sigmoid not in SIGMOIDS:
             raise ValueError(f"sigmoid must be one of {sorted(SIGMOIDS)}, is {self.sigmoid!r}")
         for n in ("boundary_m", "k_z_m_s", "k_sigma_per_s", "k_theta_per_s", "k_q_per_s", "u_min_mps",
-                  "theta_ddot_filter_s", "effectiveness_min", "k_u_per_s"):
+                  "theta_ddot_filter_s", "effectiveness_min", "k_u_per_s", "depth_acc_max_m_s2"):
             if not getattr(self, n) > 0:
                 raise ValueError(f"{n} must be > 0, is {getattr(self, n)}")
         for n in ("w_max_mps", "depth_rate_max_m_s"):
             if not getattr(self, n) >= 0:
                 raise ValueError(f"{n} must be >= 0, is {getattr(self, n)}")
+        if self.clip not in CLIPS:
+            raise ValueError(f"clip must be one of {list(CLIPS)}, is {self.clip!r}")
+        if not 0 < self.clip_knee < 1:
+            raise ValueError(f"clip_knee must be in (0, 1), is {self.clip_knee}")
         if not 0 < self.theta_max_rad < math.pi / 2:
             raise ValueError(f"theta_max_rad must be in (0, π/2), is {self.theta_max_rad}")
 
@@ -109,8 +120,11 @@ class DegradedGains:
 @dataclass(frozen=True)
 class ModeSettings:
     required_surge_mps: float = 0.8  # the mission's surge reference is raised to this in the mode
+    heave_filter_s: float = 0.0  # low-pass time constant of ŵ in θ̇_d [s] (0 = none)
 
     def __post_init__(self):
+        if not self.heave_filter_s >= 0:
+            raise ValueError(f"heave_filter_s must be >= 0, is {self.heave_filter_s}")
         if not self.required_surge_mps > 0:
             raise ValueError(f"required_surge_mps must be > 0 (depth is controlled through pitch), "
                              f"is {self.required_surge_mps}")
