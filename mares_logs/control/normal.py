@@ -9,7 +9,13 @@ Step 1 (kinematics, eq. 13: ż = −u sin θ + w cos θ, θ̇ = q). Desired rate
     ż* = ż_d − k_z e_z − k_iz σ_z,     σ̇_z = e_z  (integral action, |σ_z| ≤ σ_max)
     θ̇* = θ̇_d − k_θ e_θ
 
-are produced by the velocity references w_d = (ż* + u sin θ)/cos θ and q_d = θ̇*
+(**departure from the paper**: the paper's two-thruster controller is "common backstepping
+with no integral terms" (section IV.B). The integral term σ_z is this project's addition,
+``integral_action = true`` by default, because the vehicle-file model is never exact: a
+buoyancy error leaves the law without it a steady depth offset (measured, hold at 2 m with
++5 N buoyancy, tests/test_control_normal_integral.py: −14.7 cm without, −1.5 cm with).
+``integral_action = false`` is the paper's form: σ_z ≡ 0, k_iz unused.)
+They are produced by the velocity references w_d = (ż* + u sin θ)/cos θ and q_d = θ̇*
 (cos θ floored at ``min_cos_theta`` so a vehicle flipped by a fault cannot blow it up), so with
 e₂ = [e_w, e_q] = [w − w_d, q − q_d]:  ė_z = −k_z e_z − k_iz σ_z + cos θ e_w,
 ė_θ = −k_θ e_θ + e_q.
@@ -60,6 +66,7 @@ class NormalGains:
     """Gains of the two-thruster backstepping law (units in the names)."""
 
     k_z_per_s: float = 0.5
+    integral_action: bool = True  # False: the paper's form ("backstepping with no integral terms")
     k_iz_per_s2: float = 0.1
     sigma_z_max_m_s: float = 20.0  # anti-windup clamp on ∫e_z dt
     k_theta_per_s: float = 1.0
@@ -122,20 +129,21 @@ class NormalController:
         z_rate = -u * s + w * c_true
         # integral of the depth error (forward Euler at the control step, clamped)
         e_z = z_hat - ref.depth_m
-        if not math.isnan(self._t_last):
+        if g.integral_action and not math.isnan(self._t_last):
             dt = t - self._t_last
             self._sigma_z = min(max(self._sigma_z + e_z * dt, -g.sigma_z_max_m_s), g.sigma_z_max_m_s)
         self._t_last = t
         e_th = th - ref.pitch_rad
+        k_iz = g.k_iz_per_s2 if g.integral_action else 0.0
         # step 1: kinematic virtual controls
-        zdot_star = ref.depth_rate_m_s - g.k_z_per_s * e_z - g.k_iz_per_s2 * self._sigma_z
+        zdot_star = ref.depth_rate_m_s - g.k_z_per_s * e_z - k_iz * self._sigma_z
         a = zdot_star + u * s
         w_d = a / c
         q_d = ref.pitch_rate_rad_s - g.k_theta_per_s * e_th
         e_w, e_q = w - w_d, q - q_d
         # analytic derivatives of the virtual controls (u̇ = u̇_d, θ̈_d = 0)
         e_z_dot = z_rate - ref.depth_rate_m_s
-        zdot_star_dot = ref.depth_acc_m_s2 - g.k_z_per_s * e_z_dot - g.k_iz_per_s2 * e_z
+        zdot_star_dot = ref.depth_acc_m_s2 - g.k_z_per_s * e_z_dot - k_iz * e_z
         a_dot = zdot_star_dot + ref.surge_rate_m_s2 * s + u * c * q
         w_d_dot = a_dot / c + a * s * q / (c * c)
         q_d_dot = -g.k_theta_per_s * (q - ref.pitch_rate_rad_s)
