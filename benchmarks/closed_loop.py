@@ -106,8 +106,8 @@ def _fmt_t(v: list[float]) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    out = ["| injected | missions | switched (right thruster) | false switches | time to reconfigure, s: median [min, max] "
-           "| held within 0.5 m after it | aborted (safe) | lost |",
+    out = ["| injected | missions | switched (right thruster) | false switches "
+           "| time to reconfigure, s: median [min, max] | held within 0.5 m after it | aborted (safe) | lost |",
            "|---|---:|---:|---:|---|---:|---:|---:|"]
     by = defaultdict(list)
     for r in rows:
@@ -123,7 +123,7 @@ def table(rows: list[dict]) -> str:
         out.append(f"| {cls} | {len(rs)} | {sum(r['switched'] for r in rs)} ({right}) | {fs} ({fs_lost} lost) | "
                    f"{_fmt_t(tt)} | {sum(r['held'] for r in rs)} | {sum(r['aborted'] for r in rs)} | "
                    f"{sum(r['lost'] for r in rs)} |")
-    out += ["", "| final mode | missions | steady error, cm: median of |mean| [max] "
+    out += ["", "| final mode | missions | steady error, cm: median of abs(mean) [max] "
                 "| oscillation p-p, cm: median [95th pct] | paper (Figs. 4–5) |",
             "|---|---:|---|---|---|"]
     for mode in ("normal", "bow_only", "stern_only", "other"):
