@@ -140,8 +140,12 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
     # motors grouped by thrust curve: one vectorised curve evaluation per curve and step
     curve_groups = [(vp.curve(c), np.array([i for i, t in enumerate(ths) if t.curve == c]))
                     for c in dict.fromkeys(t.curve for t in ths)]
-    f_max = np.array([t.max_forward_n for t in ths])
-    f_rev = np.array([t.max_reverse_n for t in ths])
+    # the file's limits are for MOT_n_DIRECTION = +1 (the propeller's strong side along +direction);
+    # a motor wired the other way has its strong side against the direction
+    fwd = np.array([t.max_forward_n for t in ths])
+    rev = np.array([t.max_reverse_n for t in ths])
+    f_max = np.where(dir_true > 0, fwd, rev)
+    f_rev = np.where(dir_true > 0, rev, fwd)
     profiles: list[FaultProfile] = [Healthy() for _ in ths]
     for f in mission.faults:
         if f.thruster not in names:
