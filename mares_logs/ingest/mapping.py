@@ -69,7 +69,7 @@ UNITS: dict[str, float] = {
 
 # -- the mapping file, as frozen dataclasses --------------------------------------------
 #: decoder names a mapping's ``formats`` may list (mares_logs.ingest.registry)
-FORMAT_NAMES = ("mcap", "tlog", "dataflash")
+FORMAT_NAMES = ("mcap", "tlog", "dataflash", "rosbag1", "rosbag2", "ulog", "csv", "parquet")
 
 
 @dataclass(frozen=True)

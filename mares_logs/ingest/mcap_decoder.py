@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
-from .raw import Decoder, DecodeReport, RawLog, RawTable
+from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 MAGIC = b"\x89MCAP0\r\n"
 MAGIC_CRLF_STRIPPED = b"\x89MCAP0\n"  # what a CRLF->LF text conversion leaves of the magic
@@ -69,6 +69,9 @@ def _factories() -> list[Any]:
 
 
 # -- flattening decoded messages into field paths ---------------------------------------
+_DATACLASS_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
 class _Flattener:
     def __init__(self, max_array: int):
         self.max_array = max_array
@@ -82,6 +85,8 @@ class _Flattener:
         elif isinstance(obj, dict):
             for k, v in obj.items():
                 self.flatten(v, out, f"{prefix}.{k}" if prefix else str(k))
+        elif isinstance(obj, np.ndarray) and obj.dtype == np.uint8 and obj.ndim == 1:
+            out[f"{prefix}.len" if prefix else "len"] = int(obj.size)  # rosbags' uint8[]: a blob, as bytes
         elif isinstance(obj, list | tuple | np.ndarray):
             n = len(obj)
             if n > self.max_array:
@@ -93,6 +98,13 @@ class _Flattener:
             out[f"{prefix}.len" if prefix else "len"] = len(obj)  # blobs (images) are not columns
         elif hasattr(obj, "DESCRIPTOR") and hasattr(obj, "ListFields"):  # protobuf message
             self._flatten_proto(obj, out, prefix)
+        elif hasattr(obj, "__dataclass_fields__"):  # rosbags message (ROS 1 / ROS 2 bags)
+            names = _DATACLASS_FIELDS.get(type(obj))
+            if names is None:
+                names = _DATACLASS_FIELDS[type(obj)] = tuple(
+                    n for n in obj.__dataclass_fields__ if not n.startswith("__"))
+            for name in names:
+                self.flatten(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
         elif hasattr(obj, "__slots__"):  # mcap_ros2 dynamic message
             for name in obj.__slots__:
                 self.flatten(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
@@ -256,7 +268,7 @@ class _Schema:
 
 class _Channel:
     __slots__ = ("id", "topic", "encoding", "schema", "decode", "is_json", "table", "pending_t",
-                 "pending_d", "flat_keys", "wanted")
+                 "pending_d", "flat_keys", "wanted", "count", "undecoded_t", "built")
 
     def __init__(self, id: int, topic: str, encoding: str, schema: _Schema | None):
         self.id, self.topic, self.encoding, self.schema = id, topic, encoding, schema
@@ -267,6 +279,9 @@ class _Channel:
         self.pending_d: list[bytes] = []
         self.flat_keys: tuple[str, ...] | None = None
         self.wanted = True
+        self.count = 0  # messages seen, decoded or not
+        self.undecoded_t: list[int] = []  # times of the messages not decoded (for info's channel list)
+        self.built: RawTable | None = None
 
 
 class _McapStream:
@@ -341,8 +356,10 @@ class _McapStream:
         if ch is None:
             self.report.skip("message_unknown_channel")
             return
+        ch.count += 1
         if not ch.wanted:
             self.report.skip("topic_not_requested")
+            ch.undecoded_t.append(pub_time if self.use_publish else log_time)
             return
         ch.pending_t.append(pub_time if self.use_publish else log_time)
         ch.pending_d.append(buf[start + 22:end])
@@ -419,6 +436,7 @@ class _McapStream:
                                          f"'{ch.encoding}' / schema encoding '{ch.schema.encoding}'")
         if ch.decode is False:
             self.report.skip(f"undecodable_encoding:{ch.encoding or 'none'}", len(datas))
+            ch.undecoded_t.extend(times)
             return
         rows, good_t = [], []
         flatten, decode = self.flat.flatten, ch.decode
@@ -665,14 +683,37 @@ class _McapStream:
             name = ch.topic
             if name in tables:  # the same topic on two channels (different schemas)
                 name = f"{ch.topic}[{ch.id}]"
-            tables[name] = ch.table.build(1e-9, self.report)
+            tables[name] = ch.built = ch.table.build(1e-9, self.report)
         if self.opts["time"] == "header":
             self._header_times(tables)
         firsts = [float(tb.t.min()) for tb in tables.values() if tb.t.size]
         # MCAP timestamps are nanoseconds; Unix time when they are past 2001-09-09 (1e9 s)
         clock = "unix" if firsts and min(firsts) > 1e9 else "relative"
         return RawLog(path=self.path, format="mcap", tables=tables, clock=clock, report=self.report,
-                      metadata={"mcap_metadata": self.metadata, "channels": channel_info})
+                      metadata={"mcap_metadata": self.metadata, "channels": channel_info},
+                      channels=self._channel_list())
+
+    def _channel_list(self) -> list[ChannelInfo]:
+        """Every channel, decoded or not, with its count and times (issue 20: a channel whose
+        encoding has no decoder is listed, not only counted as skipped)."""
+        out = []
+        for ch in self.channels.values():
+            tb = ch.built
+            decoded_t = tb.t if tb is not None else np.empty(0)
+            t = np.concatenate([decoded_t, np.asarray(ch.undecoded_t, dtype=np.int64).astype(np.float64) * 1e-9])
+            why = ""
+            if not ch.wanted:
+                why = "not requested (decoder option topics)"
+            elif ch.decode is False:
+                why = next((n.split(": ", 1)[1] for n in self.report.notes if n.startswith(f"{ch.topic}: ")),
+                           f"no decoder for message encoding '{ch.encoding}'")
+            n_err = self.decode_errors.get(ch.topic, 0)
+            if n_err:
+                why = (why + "; " if why else "") + f"{n_err} message(s) could not be decoded"
+            out.append(ChannelInfo.from_times(
+                ch.topic, t, schema_name=ch.schema.name if ch.schema else "", encoding=ch.encoding,
+                count=ch.count, decoded=len(tb) if tb is not None else 0, error=why))
+        return out
 
 
 def _options(options: dict[str, Any] | None, path: Path) -> dict[str, Any]:

@@ -71,6 +71,42 @@ class DecodeReport:
 
 
 @dataclass
+class ChannelInfo:
+    """One channel of the file as the file declares it (an MCAP channel, a bag connection, a
+    ULog subscription, a CSV file), decoded or not: what ``info`` lists for every channel.
+
+    Times are on the log's clock (seconds, like :attr:`RawTable.t`); ``error`` says why
+    messages were not decoded (unknown encoding, no message definition, decode failures)."""
+
+    name: str
+    schema_name: str = ""
+    encoding: str = ""
+    count: int = 0  # messages of this channel in the file (decoded or not)
+    decoded: int = 0  # of which decoded into the channel's table
+    t_first: float | None = None
+    t_last: float | None = None
+    rate_hz: float | None = None
+    error: str = ""
+
+    @classmethod
+    def from_times(cls, name: str, t: np.ndarray, **kw: Any) -> ChannelInfo:
+        """Count, first/last time and median rate from the channel's message times."""
+        t = np.asarray(t, dtype=np.float64)
+        fin = t[np.isfinite(t)]
+        rate = None
+        if fin.size >= 2:
+            dt = float(np.median(np.diff(np.sort(fin))))
+            rate = 1.0 / dt if dt > 0 else None
+        kw.setdefault("count", int(t.size))
+        return cls(name, t_first=float(fin.min()) if fin.size else None,
+                   t_last=float(fin.max()) if fin.size else None, rate_hz=rate, **kw)
+
+    @property
+    def decodable(self) -> bool:
+        return self.decoded > 0 or (self.count == 0 and not self.error)
+
+
+@dataclass
 class RawLog:
     """A decoded log: tables on one clock, plus what the decoder had to skip."""
 
@@ -81,6 +117,15 @@ class RawLog:
     start_time_unix_s: float | None = None  # when the clock is not unix but the log knows wall time
     report: DecodeReport = field(default_factory=DecodeReport)
     metadata: dict[str, Any] = field(default_factory=dict)  # e.g. MCAP metadata records, attachments
+    #: every channel the file declares, decoded or not (empty: one channel per table)
+    channels: list[ChannelInfo] = field(default_factory=list)
+
+    def channel_list(self) -> list[ChannelInfo]:
+        """:attr:`channels`, or one fully decoded channel per table when the decoder gave none."""
+        if self.channels:
+            return list(self.channels)
+        return [ChannelInfo.from_times(t.name, t.t, schema_name=t.schema_name, encoding=t.encoding or self.format,
+                                       decoded=len(t)) for t in self.tables.values()]
 
     def table(self, name: str) -> RawTable | None:
         return self.tables.get(name)
@@ -112,6 +157,11 @@ class Decoder:
     def sniff(self, path: Path, head: bytes) -> bool:  # pragma: no cover - interface
         """True if the first bytes (``head``, up to 4096) look like this format."""
         raise NotImplementedError
+
+    def sniff_dir(self, path: Path) -> bool:
+        """True if the folder ``path`` is a log of this format (a ROS 2 bag folder, a folder of
+        CSV files); formats that are single files say False."""
+        return False
 
     def decode(self, path: Path, options: dict[str, Any] | None = None, progress=None) -> RawLog:
         raise NotImplementedError  # pragma: no cover - interface

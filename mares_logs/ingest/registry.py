@@ -13,15 +13,19 @@ DECODER_MODULES = (
     "mares_logs.ingest.mcap_decoder",
     "mares_logs.ingest.dataflash",
     "mares_logs.ingest.tlog",
+    "mares_logs.ingest.rosbag",  # ROS 1 .bag, ROS 2 .db3 (rosbags)
+    "mares_logs.ingest.ulog",  # PX4 ULog (pyulog)
+    "mares_logs.ingest.tables",  # CSV / Parquet tables
 )
 
 
-def _load(module: str) -> Decoder:
-    return importlib.import_module(module).DECODER
+def _load(module: str) -> list[Decoder]:
+    mod = importlib.import_module(module)
+    return list(mod.DECODERS) if hasattr(mod, "DECODERS") else [mod.DECODER]
 
 
 def decoders() -> list[Decoder]:
-    return [_load(name) for name in DECODER_MODULES]
+    return [d for name in DECODER_MODULES for d in _load(name)]
 
 
 def decoder_by_name(name: str) -> Decoder:
@@ -35,7 +39,14 @@ def detect(path: str | Path) -> Decoder:
     """The decoder for ``path``, by content; raises a one-line error naming the file."""
     from ..paths import check_input_file
 
-    path = check_input_file(path, what="log file")  # no FIFO (would block), loops named
+    path = check_input_file(path, what="log file", allow_dir=True)  # no FIFO (would block), loops named
+    if path.is_dir():
+        found = [d for d in decoders() if d.sniff_dir(path)]
+        if not found:
+            raise LogFormatError(f"{path}: is a directory that holds no log (expected a ROS 2 bag folder "
+                                 "with .db3 files, or a folder of .csv / .parquet tables); give the log "
+                                 "file itself")
+        return found[0]
     try:
         with path.open("rb") as fh:
             head = fh.read(4096)
@@ -45,8 +56,9 @@ def detect(path: str | Path) -> Decoder:
         raise LogFormatError(f"{path}: file is empty")
     matches = [d for d in decoders() if d.sniff(path, head)]
     if not matches:
-        raise LogFormatError(f"{path}: not a recognised log format (expected MCAP, MAVLink .tlog or "
-                             "DataFlash .bin; use --format to force one)")
+        raise LogFormatError(f"{path}: not a recognised log format (expected MCAP, MAVLink .tlog, "
+                             "DataFlash .bin, ROS .bag / .db3, PX4 .ulg, .csv or .parquet; use --format to "
+                             "force one)")
     if len(matches) > 1:
         by_ext = [d for d in matches if path.suffix.lower() in d.extensions]
         if by_ext:
