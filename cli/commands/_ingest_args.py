@@ -43,7 +43,7 @@ def add_quiet(p) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
 
 
-FORMATS = ("mcap", "tlog", "dataflash")
+FORMATS = ("mcap", "tlog", "dataflash", "rosbag1", "rosbag2", "ulog", "csv", "parquet")  # registry decoder names
 
 
 def _value(text: str):

@@ -14,12 +14,14 @@ ORDER = 10
 def register(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "info", help="describe a log: topics/messages, rates, gaps, mapping, drops",
-        description="Decode a log (MCAP, MAVLink .tlog, DataFlash .bin) and report its duration, "
-                    "tables (topics or message types) with counts, rates and time gaps, which "
+        description="Decode a log (MCAP, MAVLink .tlog, DataFlash .bin, ROS .bag / .db3, PX4 .ulg, CSV or "
+                    "Parquet tables) and report its duration, every channel (topic, message type or "
+                    "table) with its schema, encoding, count, rate, first/last time and time gaps, "
+                    "whether it could be decoded and why not, which "
                     "frame column each table/field maps to, what stayed unmapped, and every "
                     "record that was dropped or corrupted. Nothing is written.",
     )
-    p.add_argument("log", metavar="LOG", help="log file")
+    p.add_argument("log", metavar="LOG", help="log file (or a ROS 2 bag folder, a folder of CSV / Parquet tables)")
     add_input_arguments(p, analysis_config=False)
     p.add_argument("--max-tables", type=int, default=40, metavar="N",
                    help="list at most N tables and unmapped fields (default 40; --json lists all)")
@@ -59,14 +61,31 @@ def run(args) -> int:
     skipped = ", ".join(f"{k} {v}" for k, v in dec["skipped"].items()) or "none"
     print(f"records: {dec['records_read']} read; skipped/corrupted: {skipped}")
     if dec["stopped_early"]:
-        print(f"PARTIAL FILE: stopped at byte {dec['stopped_at_byte']}: {dec['stop_reason']} "
+        at = f" at byte {dec['stopped_at_byte']}" if dec.get("stopped_at_byte") is not None else ""
+        print(f"PARTIAL FILE: stopped{at}: {dec['stop_reason']} "
               "(everything before it was read)")
     for note in dec["notes"]:
         print(f"  note: {note}")
     tables = d["tables"]
-    print(f"\ntables ({len(tables)}):")
-    width = min(48, max([len(t["name"]) for t in tables[:n]] + [5]))
-    for t in tables[:n]:
+    by_name = {t["name"]: t for t in tables}
+    chans = d.get("channels") or []
+    listed = {c["name"] for c in chans}
+    rows = [(c, by_name.get(c["name"])) for c in chans] + [(None, t) for t in tables if t["name"] not in listed]
+    n_bad = sum(1 for c, _ in rows if c is not None and not c["decodable"])
+    print(f"\nchannels ({len(rows)}" + (f"; {n_bad} not decoded" if n_bad else "") + "):  name, messages, rate, "
+          "first-last [s], schema [encoding]")
+    width = min(48, max([len(c["name"] if c else t["name"]) for c, t in rows[:n]] + [5]))
+    for c, t in rows[:n]:
+        if t is None:  # a channel with nothing decoded
+            span = (f"{c['t_first_s']:.1f}-{c['t_last_s']:.1f}" if c.get("t_first_s") is not None else "-")
+            print(f"  {c['name']:<{width}} {c['count']:8d} {_fmt_rate(c['rate_hz'])}  {span:>13}  "
+                  f"{c['schema'] or '-'} [{c['encoding'] or '?'}]  NOT DECODED: {c['why_not'] or 'no messages'}")
+            continue
+        enc = f" [{c['encoding']}]" if c is not None and c.get("encoding") else f" [{t.get('encoding') or ''}]"
+        span = (f"{t['t_first_s']:.1f}-{t['t_last_s']:.1f}" if t.get("t_first_s") is not None else "-")
+        partial = ""
+        if c is not None and c["why_not"]:
+            partial = f"  {c['decoded']} of {c['count']} decoded: {c['why_not']}"
         gaps = ""
         if t["gaps"]:
             gaps = f"  {t['gaps']} gaps (largest {t['largest_gap_s']:.2f} s at {t['largest_gap_at_s']:.1f})"
@@ -75,9 +94,10 @@ def run(args) -> int:
             order = f"  time back {t['backwards_steps']}x, dup {t['duplicate_times']}x"
         if t.get("time_outliers"):
             order += f"  {t['time_outliers']} bad timestamp(s) dropped"
-        print(f"  {t['name']:<{width}} {t['count']:8d} {_fmt_rate(t['rate_hz'])}  {t['schema']}{gaps}{order}")
-    if len(tables) > n:
-        print(f"  ... and {len(tables) - n} more (--max-tables or --json)")
+        print(f"  {t['name']:<{width}} {t['count']:8d} {_fmt_rate(t['rate_hz'])}  {span:>13}  "
+              f"{t['schema'] or '-'}{enc}{gaps}{order}{partial}")
+    if len(rows) > n:
+        print(f"  ... and {len(rows) - n} more (--max-tables or --json)")
     print(f"\nmapping: {d['mapping'] or 'none'}")
     for c in d["mapped"]:
         drops = []

@@ -133,7 +133,8 @@ def _found_summary(raw: RawLog, limit: int = 3) -> str:
 def _damage_sentence(rep: DecodeReport) -> str:
     if not rep.stopped_early:
         return ""
-    return f"stopped at byte {rep.stopped_at_byte}: {rep.stop_reason}"
+    at = f" at byte {rep.stopped_at_byte}" if rep.stopped_at_byte is not None else ""
+    return f"stopped{at}: {rep.stop_reason}"
 
 
 def _partial_clause(raw: RawLog) -> str:
@@ -155,6 +156,10 @@ def _require_data(path: Path, raw: RawLog) -> None:
     if why:
         raise LogFormatError(f"{path}: no intact messages before the damage ({why}"
                              + (f"; skipped: {skipped}" if skipped else "") + ")")
+    undecoded = [c for c in raw.channels if c.count and not c.decoded]
+    if undecoded:
+        eg = "; ".join(f"{c.name} ({c.count} messages: {c.error or 'not decoded'})" for c in undecoded[:3])
+        raise LogFormatError(f"{path}: no message could be decoded ({len(undecoded)} channel(s), e.g. {eg})")
     raise LogFormatError(f"{path}: the log holds no messages" + (f" (skipped: {skipped})" if skipped else ""))
 
 
@@ -220,6 +225,11 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
     if raw.format == "mcap":
         extra["mcap_metadata"] = raw.metadata.get("mcap_metadata", {})
     vehicle_name = getattr(vp, "name", "") if vp is not None else ""
+    if raw.metadata.get("parameters"):  # the log's own parameters (ULog), whatever the mapping
+        extra["parameters"] = _params_since(raw.metadata["parameters"], t0)
+    if raw.metadata.get("ulog_info"):
+        extra["ulog_info"] = raw.metadata["ulog_info"]
+    ingest_report["channels"] = channel_entries(raw, t0)
     if rep.ardusub:
         # the log's own parameters and what was made of them, for the report and later stages
         ardu = dict(rep.ardusub)
@@ -236,7 +246,22 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
 
 
 def is_frame_file(path: str | Path) -> bool:
-    return Path(path).suffix.lower() in FRAME_SUFFIXES
+    """A saved frame: a Parquet file with mares-logs frame metadata. Any other Parquet file is
+    a table log (:mod:`.tables`); one that cannot be read goes to the frame reader, which names
+    the problem."""
+    path = Path(path)
+    if path.suffix.lower() not in FRAME_SUFFIXES:
+        return False
+    if not path.is_file():
+        return True
+    try:
+        import pyarrow.parquet as pq
+
+        from ..frame.io import META_KEY
+
+        return META_KEY in (pq.read_schema(path).metadata or {})
+    except Exception:  # not Parquet at all: let load_frame say so
+        return True
 
 
 def load_input(path: str | Path, **kw: Any) -> Frame:
@@ -300,6 +325,22 @@ def select_raw_time(raw: RawLog, start=None, end=None) -> RawLog:
     return replace(raw, tables=tables, metadata={**raw.metadata, "time_origin": t0})
 
 
+def channel_entries(raw: RawLog, t0: float | None) -> list[dict[str, Any]]:
+    """Every channel the file declares, decoded or not (``info``'s channel list, the report's
+    data-quality box): name, schema and encoding, count, decoded, rate, first/last time
+    (seconds since the log's start), decodable and why not."""
+    def rel(x: float | None) -> float | None:
+        return None if x is None or t0 is None else float(x - t0)
+
+    out = []
+    for c in sorted(raw.channel_list(), key=lambda c: c.name):
+        e = {"name": c.name, "schema": c.schema_name, "encoding": c.encoding, "count": int(c.count),
+             "decoded": int(c.decoded), "rate_hz": c.rate_hz, "t_first_s": rel(c.t_first), "t_last_s": rel(c.t_last),
+             "decodable": bool(c.decodable), "why_not": c.error}
+        out.append(e)
+    return out
+
+
 def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | None = None,
                  decoder_options: dict[str, Any] | None = None, progress=None,
                  max_fields: int = 40, start=None, end=None) -> dict[str, Any]:
@@ -316,7 +357,9 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
     lasts = [float(np.nanmax(t)) for t in good_t.values() if np.isfinite(t).any()]
     t0 = min(firsts) if firsts else None
     out: dict[str, Any] = {
-        "file": str(path), "size_bytes": path.stat().st_size, "format": raw.format,
+        "file": str(path), "format": raw.format,
+        "size_bytes": sum(f.stat().st_size for f in path.iterdir() if f.is_file()) if path.is_dir()
+        else path.stat().st_size,
         "clock": raw.clock, "notes": notes,
         "start_time_unix_s": t0 if raw.clock == "unix" else raw.start_time_unix_s,
         "duration_s": (max(lasts) - t0) if firsts else 0.0,
@@ -341,6 +384,9 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
         entry.update(gaps)
         tables.append(entry)
     out["tables"] = tables
+    out["channels"] = channel_entries(raw, t0)
+    if raw.metadata.get("parameters"):
+        out["parameters"] = _params_since(raw.metadata["parameters"], t0 or 0.0)
     out["mapping"] = m.name if m is not None else None
     if m is None:
         out["mapped"] = []

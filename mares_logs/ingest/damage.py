@@ -15,7 +15,8 @@ def input_damage(ingest_report: dict[str, Any]) -> list[str]:
     out = []
     dec = ingest_report.get("decode") or {}
     if dec.get("stopped_early"):
-        out.append(f"input damaged: reading stopped at byte {dec.get('stopped_at_byte')} "
+        at = f" at byte {dec['stopped_at_byte']}" if dec.get("stopped_at_byte") is not None else ""
+        out.append(f"input damaged: reading stopped{at} "
                    f"({dec.get('stop_reason') or 'damage'}); only the intact part before it was analysed")
     skipped = {k: v for k, v in (dec.get("skipped") or {}).items() if k not in NOT_DAMAGE and v}
     if skipped:
