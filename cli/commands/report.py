@@ -49,7 +49,8 @@ def register(sub) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("log", metavar="LOG|DIR",
-                   help="a vehicle log (MCAP, .tlog, .bin), a saved frame (.parquet), or a folder of them")
+                   help="a vehicle log (MCAP, .tlog, .bin, .bag, .db3, .ulg, .csv; a ROS 2 bag folder or a folder "
+                        "of CSV tables), a saved frame (.parquet), or a folder of logs")
     p.add_argument("-o", "--output", metavar="OUT",
                    help="report file for one log (default: LOGNAME.html in the current folder); output "
                         "folder for a folder of logs (default: ./reports)")
@@ -140,4 +141,7 @@ def run(args) -> int:
     path = check_input_file(args.log, allow_dir=True, what="log file")
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs}: must be at least 1")
-    return _many(args, path) if path.is_dir() else _one(args, path)
+    from mares_logs.ingest.registry import folder_decoder
+
+    # a ROS 2 bag folder or a folder of CSV tables is one log; any other folder is a fleet
+    return _many(args, path) if path.is_dir() and folder_decoder(path) is None else _one(args, path)

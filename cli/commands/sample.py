@@ -14,7 +14,7 @@ from ._ingest_args import add_quiet
 # The writers' format lists, copied so that --help does not import the simulator (numpy,
 # numba); tests/test_cli_startup.py checks they equal mares_logs.sim.writers'.
 FORMATS = ("mcap", "tlog")  # mares_logs.sim.writers.FORMATS
-ALL_FORMATS = ("mcap", "tlog", "bin")  # mares_logs.sim.writers.ALL_FORMATS
+ALL_FORMATS = ("mcap", "tlog", "bin", "bag", "csv")  # mares_logs.sim.writers.ALL_FORMATS
 ROV_FORMATS = ("tlog", "bin", "truth")  # mares_logs.sim.writers.ardusub_logs.ROV_FORMATS
 KNOWN_FORMATS = tuple(dict.fromkeys(ALL_FORMATS + ROV_FORMATS))
 
@@ -26,13 +26,14 @@ def register(sub) -> argparse.ArgumentParser:
         "sample", help="simulate a mission and write sample logs (MCAP, tlog)",
         description="Simulate a mission (a mission TOML file or the name of a built-in mission) in closed "
                     "loop with the normal two-thruster controller, inject its faults and disturbances, and "
-                    "write the log in MCAP (JSON, truth in metadata), MAVLink .tlog and/or ArduPilot "
-                    "DataFlash .bin. Missions for ArduSub ROVs (vehicle = bluerov2 / bluerov2_heavy) run the "
+                    "write the log in MCAP (JSON, truth in metadata), MAVLink .tlog, ArduPilot "
+                    "DataFlash .bin, ROS 1 .bag and/or a CSV export (a folder of CSV files). Missions for ArduSub ROVs (vehicle = bluerov2 / bluerov2_heavy) run the "
                     "ArduSub-like controller and mixer and write tlog, DataFlash .bin and <name>.truth.mcap. "
                     "The same mission "
                     "and seed always give byte-identical files. Prints the depth-tracking RMS error.",
         epilog="examples:\n  mares-analyze sample --list\n  mares-analyze sample healthy_dive -o /tmp/x\n"
                "  mares-analyze sample my_mission.toml -o out/ --formats mcap --seed 7 --json\n"
+               "  mares-analyze sample healthy_dive -o /tmp/x --formats mcap,bag,csv   # + ROS 1 bag, CSV folder\n"
                "  mares-analyze sample heavy_dead_m7 -o /tmp/rov   # BlueROV2 Heavy: .tlog .bin .truth.mcap\n"
                "  mares-analyze sample --all -o sample_logs/     # regenerate the shipped samples",
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -42,7 +43,8 @@ def register(sub) -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="DIR", help="output folder (created if needed)")
     p.add_argument("--formats", default=None,
                    help=f"comma-separated formats to write, from {','.join(KNOWN_FORMATS)} "
-                        f"(bin = ArduPilot DataFlash, truth = the ROV truth MCAP; default: "
+                        f"(bin = ArduPilot DataFlash, bag = ROS 1 bag, csv = a folder NAME_csv/ of CSV files, "
+                        f"truth = the ROV truth MCAP; default: "
                         f"{','.join(FORMATS)}, for ArduSub ROVs {','.join(ROV_FORMATS)})")
     p.add_argument("--seed", type=int, help="override the mission's random seed")
     p.add_argument("--list", action="store_true", help="list the built-in missions and exit")

@@ -42,10 +42,10 @@ def detect(path: str | Path) -> Decoder:
     path = check_input_file(path, what="log file", allow_dir=True)  # no FIFO (would block), loops named
     if path.is_dir():
         found = [d for d in decoders() if d.sniff_dir(path)]
-        if not found:
+        if not found or any(p.suffix.lower() in SINGLE_FILE_SUFFIXES for p in path.iterdir() if p.is_file()):
             raise LogFormatError(f"{path}: is a directory that holds no log (expected a ROS 2 bag folder "
-                                 "with .db3 files, or a folder of .csv / .parquet tables); give the log "
-                                 "file itself")
+                                 "with .db3 files, or a folder of only .csv / .parquet tables); give the "
+                                 "log file itself")
         return found[0]
     try:
         with path.open("rb") as fh:
@@ -64,3 +64,21 @@ def detect(path: str | Path) -> Decoder:
         if by_ext:
             return by_ext[0]
     return matches[0]
+
+
+#: files that are logs by themselves: a folder holding one is a folder of logs, not one log
+SINGLE_FILE_SUFFIXES = (".mcap", ".tlog", ".bin", ".bag", ".ulg", ".ulog")
+
+
+def folder_decoder(path: str | Path) -> Decoder | None:
+    """The decoder of a folder that is ONE log (a ROS 2 bag folder, a folder of CSV / Parquet
+    tables), or None (not a folder, or a folder of separate logs such as a fleet)."""
+    path = Path(path)
+    if not path.is_dir():
+        return None
+    try:
+        if any(p.suffix.lower() in SINGLE_FILE_SUFFIXES for p in path.iterdir() if p.is_file()):
+            return None
+    except OSError:
+        return None
+    return next((d for d in decoders() if d.sniff_dir(path)), None)

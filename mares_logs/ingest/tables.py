@@ -66,9 +66,14 @@ def _options(options: dict[str, Any] | None, path: Path) -> dict[str, Any]:
 
 
 def table_files(path: Path) -> list[Path]:
+    """The tables of a log: the file given, or a folder's .csv / .tsv / .parquet files (saved
+    frames, Parquet files with mares-logs frame metadata, are not tables)."""
     if not path.is_dir():
         return [path]
-    return sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in CSV_SUFFIXES + PARQUET_SUFFIXES)
+    from .api import is_frame_file
+
+    return sorted(p for p in path.iterdir() if p.is_file() and p.suffix.lower() in CSV_SUFFIXES + PARQUET_SUFFIXES
+                  and not p.name.startswith(".") and not is_frame_file(p))
 
 
 def _read(path: Path, opts: dict[str, Any]) -> pd.DataFrame:

@@ -31,7 +31,7 @@ from ..outputs import write_text
 from . import templates
 from .summary import fmt_duration
 
-LOG_SUFFIXES = (".mcap", ".tlog", ".bin", ".parquet")
+LOG_SUFFIXES = (".mcap", ".tlog", ".bin", ".parquet", ".bag", ".db3", ".ulg")
 INDEX_NAME = "index.html"
 INDEX_CSS = """
 table.fleet { width: 100%; font-size: 13px; }

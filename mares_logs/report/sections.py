@@ -105,6 +105,16 @@ def quality_box(s: dict[str, Any]) -> str:
         ("time fixes", fixes or "none (timestamps increasing)"),
         ("unmapped channels", unm_txt),
     ]
+    chans = q.get("channels") or []
+    if chans:
+        bad_ch = [c for c in chans if not c.get("decodable") or c.get("why_not")]
+        txt = f"{len(chans)} in the file, {len(chans) - len(bad_ch)} fully decoded"
+        if bad_ch:
+            txt += "; " + "; ".join(f"{escape(c['name'])} ({escape(c.get('schema') or '?')}, "
+                                    f"{escape(c.get('encoding') or '?')}, {int(c.get('count') or 0):,} messages): "
+                                    f"{escape(c.get('why_not') or 'not decoded')}" for c in bad_ch[:8])
+            txt += " …" if len(bad_ch) > 8 else ""
+        rows.append(("channels", txt))
     if q["missing"]:
         rows.append(("not in this log", "; ".join(f"{escape(c)} ({escape(why)})" if why else escape(c)
                                                  for c, why in q["missing"].items())))
@@ -112,7 +122,8 @@ def quality_box(s: dict[str, Any]) -> str:
         rows.append(("file damaged", f"decoding stopped early: {escape(q['stop_reason'] or 'damaged data')}"))
     for n in q["notes"][:8]:
         rows.append(("note", escape(n)))
-    bad = bool(gaps or dropped or q["stopped_early"] or q["missing"])
+    bad = bool(gaps or dropped or q["stopped_early"] or q["missing"]
+               or any(not c.get("decodable") for c in chans))
     return (f"<section id='quality' class='box{' warn' if bad else ''}'><h3>Data quality</h3>"
             f"{_kv_table(rows)}</section>")
 

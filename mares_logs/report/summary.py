@@ -320,6 +320,7 @@ def mission_summary(frame: Frame, ingest_report: dict[str, Any], vehicle_name: s
             "unmapped": [str(u) for u in unmapped],
             "unmapped_fields": n_unmapped_fields,
             "missing": {str(k): str(v) for k, v in dict(missing).items()},
+            "channels": [dict(c) for c in rep.get("channels") or []],  # every channel of the file (issue 20)
             "notes": [str(n) for n in (decode.get("notes") or [])]
             + [str(n) for n in (mapping.get("notes") or [])] + [str(n) for n in (rep.get("notes") or [])],
         },

@@ -81,7 +81,8 @@ def generate_sample(mission: Mission, out_dir: str | Path, formats=FORMATS, seed
         write_bytes(dst, Path(mission.source).read_bytes(), what="mission copy")
         paths["mission"] = dst
     summary = summarize(res)
-    summary["files"] = {k: {"path": p.name, "bytes": p.stat().st_size} for k, p in paths.items()}
+    summary["files"] = {k: {"path": p.name, "bytes": sum(f.stat().st_size for f in p.iterdir()) if p.is_dir()
+                            else p.stat().st_size} for k, p in paths.items()}
     return SampleOutput(res, paths, summary)
 
 
