@@ -27,7 +27,8 @@ def register(sub) -> argparse.ArgumentParser:
         description="Simulate a mission (a mission TOML file or the name of a built-in mission) in closed "
                     "loop with the normal two-thruster controller, inject its faults and disturbances, and "
                     "write the log in MCAP (JSON, truth in metadata), MAVLink .tlog, ArduPilot "
-                    "DataFlash .bin, ROS 1 .bag and/or a CSV export (a folder of CSV files). Missions for ArduSub ROVs (vehicle = bluerov2 / bluerov2_heavy) run the "
+                    "DataFlash .bin, ROS 1 .bag and/or a CSV export (a folder of CSV files). "
+                    "Missions for ArduSub ROVs (vehicle = bluerov2 / bluerov2_heavy) run the "
                     "ArduSub-like controller and mixer and write tlog, DataFlash .bin and <name>.truth.mcap. "
                     "The same mission "
                     "and seed always give byte-identical files. Prints the depth-tracking RMS error.",
