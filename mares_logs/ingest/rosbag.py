@@ -327,6 +327,8 @@ class _Ros1Bag:
             while True:
                 head = fh.read(4)
                 if not head:
+                    if pos == len(ROS1_MAGIC):
+                        self._stop(pos, "file ends after the magic, before the bag header record (truncated)")
                     break
                 if len(head) < 4:
                     self._stop(pos, "file ends inside a record header (truncated)")
