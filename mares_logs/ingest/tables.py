@@ -132,12 +132,17 @@ def _clock_seconds(values: pd.Series) -> tuple[np.ndarray, int]:
     return out, wraps
 
 
+def _unix_seconds(ts: pd.Series) -> np.ndarray:
+    """UTC datetimes (any resolution: pandas picks s, ms, us or ns) -> Unix seconds, NaN for NaT."""
+    secs = (ts - pd.Timestamp(0, tz="UTC")) / pd.Timedelta(seconds=1)
+    return secs.to_numpy(dtype=np.float64, na_value=np.nan)
+
+
 def _times(col: pd.Series, path: Path, opts: dict[str, Any], rep: DecodeReport) -> tuple[np.ndarray, str]:
     """The time column in seconds, and how it was read ("unix", "relative", "clock")."""
     unit = opts["time_unit"]
     if pd.api.types.is_datetime64_any_dtype(col):  # Parquet timestamps
-        ts = pd.to_datetime(col, utc=True)
-        return (ts.astype("int64").to_numpy().astype(np.float64) * 1e-9).astype(np.float64), "unix"
+        return _unix_seconds(pd.to_datetime(col, utc=True)), "unix"
     text = col.astype("string")
     num = pd.to_numeric(text, errors="coerce").to_numpy(dtype=np.float64)
     n_text = int(text.notna().sum())
@@ -148,9 +153,7 @@ def _times(col: pd.Series, path: Path, opts: dict[str, Any], rep: DecodeReport) 
     if unit in ("iso", "auto"):
         ts = pd.to_datetime(text, errors="coerce", utc=True, format="ISO8601")
         if unit == "iso" or ts.notna().sum() >= 0.5 * max(n_text, 1):
-            t = np.where(ts.notna(), ts.astype("int64").to_numpy(), 0).astype(np.float64) * 1e-9
-            t[ts.isna().to_numpy()] = np.nan
-            return t, "unix"
+            return _unix_seconds(ts), "unix"
     t, wraps = _clock_seconds(text.fillna(""))
     if wraps:
         rep.notes.append(f"{path.name}: clock-of-day times pass midnight {wraps} time(s); taken as the next day")
