@@ -29,7 +29,8 @@ ANY = ""  # any JSON value (often null)
 OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
     "info": ("mares-analyze info LOG --json", {
         "file": S, "size_bytes": I, "format": S, "clock": S, "notes": A, "start_time_unix_s": N,
-        "duration_s": N, "records": I, "decode": O, "partial": B, "tables": A, "mapping": S, "mapped": A,
+        "duration_s": N, "records": I, "decode": O, "partial": B, "tables": A, "channels": A, "mapping": S,
+        "mapped": A,
         "not_mapped_columns": O, "unmapped_tables": A, "unmapped_fields": O, "events": I,
         "mapping_notes": A, "dropped": O, "missing_required": A, "ingest_would": S}),
     "ingest": ("mares-analyze ingest LOG -o FRAME --json", {
