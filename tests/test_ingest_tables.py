@@ -177,3 +177,18 @@ def test_info_lists_an_mcap_channel_whose_encoding_has_no_decoder(tmp_path, caps
     text = capsys.readouterr().out
     line = next(x for x in text.splitlines() if "/acme/sonar" in x and "NOT DECODED" in x)
     assert " 6 " in line and "acme.Sonar [cbor]" in line
+
+
+def test_readme_mapping_examples_for_the_new_formats_load(tmp_path):
+    """The README's ROS bag, PX4 ULog and CSV mapping examples are valid mapping files."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    from mares_logs.ingest.mapping import mapping_from_dict
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text.split("### Examples for ROS bags, PX4 ULog and CSV", 1)[1].split("\n### ", 1)[0]
+    blocks = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
+    names = [mapping_from_dict(tomllib.loads(b), "README").name for b in blocks]
+    assert names == ["acme-ros", "px4-mares", "lab-csv"]
