@@ -192,3 +192,27 @@ def test_readme_mapping_examples_for_the_new_formats_load(tmp_path):
     blocks = re.findall(r"```toml\n(.*?)```", section, flags=re.S)
     names = [mapping_from_dict(tomllib.loads(b), "README").name for b in blocks]
     assert names == ["acme-ros", "px4-mares", "lab-csv"]
+
+
+def test_report_data_quality_box_lists_a_channel_not_decoded(tmp_path):
+    from mcap.writer import Writer
+
+    from mares_logs.report.sections import quality_box
+    from mares_logs.report.summary import mission_summary
+
+    p = tmp_path / "mixed.mcap"
+    with p.open("wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid = w.register_schema(name="acme.Sonar", encoding="acme-schema", data=b"opaque")
+        cid = w.register_channel(topic="/acme/sonar", message_encoding="cbor", schema_id=sid)
+        did = w.register_channel(topic="/mares/depth", message_encoding="json", schema_id=0)
+        for i in range(20):
+            t = 1_760_000_000 * 10**9 + i * 10**8
+            w.add_message(did, log_time=t, publish_time=t, data=json.dumps({"depth_m": 1.0 + 0.01 * i}).encode())
+            w.add_message(cid, log_time=t, publish_time=t, data=b"\xa1\x01\x02")
+        w.finish()
+    fr = open_log(p).frame
+    html = quality_box(mission_summary(fr, {}))
+    assert "2 in the file, 1 fully decoded" in html
+    assert "/acme/sonar (acme.Sonar, cbor, 20 messages)" in html and "class='box warn'" in html
