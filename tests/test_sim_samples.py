@@ -37,7 +37,7 @@ def test_sample_cli_prints_the_tracking_rms(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, msg", [
     (["sample", "no_such_mission", "-o", "x"], "no such mission"),
-    (["sample", "healthy_dive", "-o", "x", "--formats", "csv"], "unknown format"),
+    (["sample", "healthy_dive", "-o", "x", "--formats", "xlsx"], "unknown format"),
     (["sample", "healthy_dive"], "-o DIR"),
 ])
 def test_sample_cli_errors_are_one_line_exit_2(argv, msg, capsys):
