@@ -206,6 +206,8 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
                    f"({AMBIGUITY_CHI2}) of each other at t = {t[ik]:.1f} s; the excitation did not separate them")
         g = float(trace.gamma[ik, best])
         s = math.sqrt(max(float(trace.p_gamma[ik, best, best]), 0.0))
+        if g - 1.96 * s <= cfg.min_confirmed_gamma:
+            confirm_k = None  # the event's own identification no longer excludes a small loss
         dt = np.diff(t, prepend=t[0])
         (events if confirm_k is not None else unconfirmed).append(FaultEventN(
             onset_s=float(t[onset_k]), detected_s=float(t[confirm_k if confirm_k is not None else det_k]),
@@ -220,7 +222,8 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
 def _confirmation(trace: TraceN, act: np.ndarray, evid: np.ndarray, min_gamma: float) -> int | None:
     """First evidence step at which the closest single-fault hypothesis's γ is above
     ``min_gamma`` with 95 % confidence (γ − 1.96 σ > min_gamma), else None: a δ excursion is a
-    fault only once the filter is sure a thruster lost at least that fraction."""
+    fault only once the filter is sure a thruster lost at least that fraction (and, checked by
+    the caller, still is at the event's identification step: a transient that decays is not)."""
     for k in evid:
         d2 = hypothesis_distances(trace.gamma[k], trace.p_gamma[k])
         d2 = np.where(act[k], d2, np.inf) if act[k].sum() >= 2 else d2

@@ -66,7 +66,7 @@ def judge_span(frame, vp: VehicleParams, acfg: AnalysisConfig, span_s, label: st
 class Calibration:
     source: str
     vehicle_name: str
-    status: str  # "ok" | "no_estimates"
+    status: str  # "ok" | "no_estimates" | "unreliable" (estimates shown, no file: see reason)
     reason: str
     span_s: tuple[float, float]
     fitted_s: float
@@ -95,9 +95,11 @@ class Calibration:
         out = [f"vehicle calibration of {self.vehicle_name} on {self.source}",
                f"  span {self.span_s[0]:.1f}–{self.span_s[1]:.1f} s, {self.fitted_s:.0f} s fitted in "
                f"{self.n_windows} windows; DOFs: {', '.join(self.dofs) or 'none'}"]
-        if self.status != "ok":
+        if self.status == "no_estimates":
             out.append(f"no calibration: {self.reason}")
             return out
+        if self.status == "unreliable":
+            out.insert(0, f"CALIBRATION UNRELIABLE: {self.reason}")
         out.append(f"  {'parameter':18s} {'file':>10s} {'calibrated':>11s} {'95 % interval':>24s}  unit")
         for e in self.parameters.values():
             if e.status == "estimated":
@@ -157,6 +159,19 @@ def calibrate_vehicle(frame, vp: VehicleParams, acfg: AnalysisConfig, cfg: Calib
         for label, v in (("file", vp), ("calibrated", calibrated)):
             judgements.append(judge_span(frame, v, acfg, holdout_s, label))
     warnings = list(out.warnings)
+    at_bound = [e.name for e in estimates.values() if e.status == "bound" and e.name.startswith("gain_")]
+    unsettled = any(n.startswith("thruster gains did not settle") for n in notes)
+    if at_bound or unsettled:
+        # a gain that runs to its bound, or γ that never settles, means the file cannot describe the
+        # vehicle with these data (a MOT_n_DIRECTION the log does not state, a wrong thrust curve):
+        # a file written from it would be trusted for the wrong reason
+        why = (f"thruster gain(s) {', '.join(g[5:] for g in at_bound)} ran to their bounds" if at_bound
+               else "the thrusters' γ did not settle")
+        return Calibration(status="unreliable", reason=(
+            f"{why}: the log's thrust and motion disagree more than a calibration can explain (a MOT_n_DIRECTION "
+            "the log does not state, a wrong thrust curve or frame); no vehicle file written"),
+            parameters=estimates, rms_nominal=out.rms_nominal, rms_fitted=out.rms_fitted, judgements=judgements,
+            warnings=warnings, **{**base, "notes": notes})
     if all(e.status != "estimated" for e in estimates.values()):
         warnings.append("no correction is identifiable from this span: the calibrated file equals the input")
     ratio = [out.rms_fitted[d] / out.rms_nominal[d] for d in dofs if out.rms_nominal.get(d)]

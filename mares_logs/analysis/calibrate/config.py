@@ -23,9 +23,10 @@ class DataConfig:
     gap_s: float = 0.5
     min_depth_m: float = 0.5
     min_windows: int = 20
+    heave_max_tilt_rad: float = 0.08
 
     def __post_init__(self):
-        require_positive(self, ["step_s", "smooth_s", "window_s", "gap_s", "min_windows"])
+        require_positive(self, ["step_s", "smooth_s", "window_s", "gap_s", "min_windows", "heave_max_tilt_rad"])
         if self.window_s < 2 * self.step_s:
             raise ValueError("data.window_s must span at least two grid steps")
         if self.smooth_s < 3 * self.step_s:

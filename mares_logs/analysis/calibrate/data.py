@@ -13,7 +13,9 @@ On a uniform grid (``[data] step_s``) over the span asked for:
   M Δν = ∫τ dt see one filter (it commutes with the linear terms).
 
 A grid point is used when every signal has a sample within ``gap_s`` and the origin is deeper
-than ``min_depth_m``; the used runs are cut into windows of ``window_s``.
+than ``min_depth_m``; the used runs are cut into windows of ``window_s``. Windows tilted more
+than ``heave_max_tilt_rad`` are kept out of the heave equation (w depends on the unmeasured
+u, v there).
 """
 
 from __future__ import annotations
@@ -42,6 +44,10 @@ class CalibData:
     source: str
     span_s: tuple[float, float]
     notes: list[str] = field(default_factory=list)
+    keep: np.ndarray | None = None  # (W, D) bool: window used in that DOF's equation (None: all)
+
+    def kept(self) -> np.ndarray:
+        return np.ones((self.windows.shape[0], len(self.dofs)), bool) if self.keep is None else self.keep
 
     @property
     def fitted_s(self) -> float:
@@ -156,7 +162,20 @@ def build_calib_data(frame, vp: VehicleParams, cfg: DataConfig, *, span_s: tuple
             held, _ = lfilter(b, a, held, zi=lfilter_zi(b, a) * held[0])
         f[:, j] = smooth(held)
     windows = _windows(used, max(2, int(round(cfg.window_s / cfg.step_s))))
-    return CalibData(tg, eta, nu, f, used, windows, dofs, src, (float(tg[0]), float(tg[-1])), notes)
+    keep = np.ones((windows.shape[0], len(dofs)), bool)
+    if 2 in dofs and windows.size:
+        # heave's w carries sθ u and cθ sφ v, and u, v are only the EKF's propagation (never
+        # measured): while tilted, their error is w's (measured: a 0.15-rad roll step with the
+        # sway estimate 0.06 m/s off biased the heave added mass by +60 %); those windows are
+        # kept out of the heave equation
+        tilt = np.maximum(np.abs(eta[:, 3]), np.abs(eta[:, 4]))
+        wt = np.array([tilt[a:b + 1].max() for a, b in windows])
+        keep[:, dofs.index(2)] = wt <= cfg.heave_max_tilt_rad
+        dropped = int((wt > cfg.heave_max_tilt_rad).sum())
+        if dropped:
+            notes.append(f"{dropped} of {windows.shape[0]} windows tilted more than {cfg.heave_max_tilt_rad:g} rad: "
+                         "not used for heave")
+    return CalibData(tg, eta, nu, f, used, windows, dofs, src, (float(tg[0]), float(tg[-1])), notes, keep)
 
 
 def _windows(used: np.ndarray, n: int) -> np.ndarray:

@@ -88,6 +88,7 @@ class EquationError:
         self.dt = np.diff(data.t[rows])
         self.dnu = data.nu[self.b] - data.nu[self.a]
         self.dofs = np.array(data.dofs, dtype=np.int64)
+        self.keep = data.kept().astype(float)  # 0 where a window is kept out of a DOF's equation
 
     def residuals(self, values) -> np.ndarray:
         """(W, D) residuals [N·s, N·m·s] at parameter values (same order as ``params``)."""
@@ -98,7 +99,12 @@ class EquationError:
         cum = np.concatenate([np.zeros((1, 6)), np.cumsum(0.5 * (tau[1:] + tau[:-1]) * self.dt[:, None], axis=0)])
         integral = cum[self.pos[self.b]] - cum[self.pos[self.a]]
         r = self.dnu @ six.M.T - integral
-        return r[:, self.dofs]
+        return r[:, self.dofs] * self.keep
+
+    def rms(self, r: np.ndarray) -> np.ndarray:
+        """Per-DOF RMS of residuals over the windows each DOF uses."""
+        n = np.maximum(self.keep.sum(axis=0), 1.0)
+        return np.sqrt((r ** 2).sum(axis=0) / n)
 
 
 def _hac(J: np.ndarray, r: np.ndarray, W: int, lag: int) -> np.ndarray:
@@ -170,7 +176,7 @@ def _fit_group(prob: EquationError, values: np.ndarray, members: list[int], cols
     notes: dict[int, str] = {}
     pinned: dict[int, float] = {}
     cols = list(cols)
-    sigma = np.sqrt(np.mean(prob.residuals(start)[:, cols] ** 2, axis=0))
+    sigma = prob.rms(prob.residuals(start))[cols]
     sigma[sigma <= 0] = 1.0
     W = prob.a.size
     while free:
@@ -191,7 +197,7 @@ def _fit_group(prob: EquationError, values: np.ndarray, members: list[int], cols
             x0 = sol.x
             v = ref.copy()
             v[fi] = ref[fi] + x0 * scale[fi]
-            s_new = np.sqrt(np.mean(prob.residuals(v)[:, cols] ** 2, axis=0))
+            s_new = prob.rms(prob.residuals(v))[cols]
             if _pass < ide.reweight_passes:
                 sigma = np.where(s_new > 0, s_new, sigma)
         J, r = sol.jac, sol.fun  # whitened, normalised units
@@ -200,7 +206,7 @@ def _fit_group(prob: EquationError, values: np.ndarray, members: list[int], cols
             Ai = np.linalg.inv(A)
         except np.linalg.LinAlgError:
             Ai = np.linalg.pinv(A)
-        cov_cl = Ai * float(r @ r) / max(1, r.size - fi.size)
+        cov_cl = Ai * float(r @ r) / max(1.0, float(prob.keep[:, cols].sum()) - fi.size)
         cov_hac = Ai @ _hac(J, r, W, ide.hac_lag_windows) @ Ai
         var = np.maximum(np.diag(cov_cl), np.diag(cov_hac))
         var = np.where(np.isfinite(var) & (var > 0), var, np.inf)  # a singular direction: undetermined
@@ -252,7 +258,7 @@ def fit_corrections(data: CalibData, nominal: VehicleParams, params: list[CalPar
     hi = np.array([p.upper for p in params])
     r0 = prob.residuals(nom)
     names = [DOF_LABEL[j] for j in data.dofs]
-    rms_nom = {n: float(np.sqrt(np.mean(r0[:, i] ** 2))) for i, n in enumerate(names)}
+    rms_nom = dict(zip(names, prob.rms(r0).tolist()))
     ex = data.excitation()
     values = np.clip(nom, lo, hi)
     results: dict[int, _GroupResult] = {}
@@ -279,5 +285,5 @@ def fit_corrections(data: CalibData, nominal: VehicleParams, params: list[CalPar
                                       None, "bound" if k in pinned else "fixed", notes.get(k, ""))
     final = [e.value for e in est.values()]
     r1 = prob.residuals(final)
-    rms_fit = {n: float(np.sqrt(np.mean(r1[:, i] ** 2))) for i, n in enumerate(names)}
+    rms_fit = dict(zip(names, prob.rms(r1).tolist()))
     return FitOutcome(est, apply(nominal, params, final), rms_nom, rms_fit, warnings, int(r0.shape[0]))

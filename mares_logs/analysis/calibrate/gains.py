@@ -31,8 +31,8 @@ def _median_gamma(trace, det, j: int, batch_s: float) -> tuple[float, float, flo
     if not m.any():
         return 0.0, float("nan"), 0.0
     t, g = trace.t[m], trace.gamma[m, j]
-    dt = np.median(np.diff(trace.t)) if trace.t.size > 1 else 0.0
-    active_s = float(m.sum() * dt)
+    step = np.diff(trace.t, append=trace.t[-1])  # a multi-rate trace's steps are uneven
+    active_s = float(step[m].sum())
     k = np.floor((t - t[0]) / batch_s).astype(int)
     means = np.array([np.median(g[k == b]) for b in np.unique(k)])
     se = float(np.std(means, ddof=1) / np.sqrt(means.size)) if means.size > 2 else float("nan")
@@ -61,7 +61,8 @@ def fit_gains(frame, vp: VehicleParams, acfg: AnalysisConfig, s: GainConfig | No
             gains[n] = float(np.clip(gains[n] * (1.0 - g), s.lower, s.upper))
         cur = vp.with_thruster_gains(gains)
     else:
-        notes.append(f"thruster gains: the EKF's γ did not settle below {s.tolerance:g} in {s.max_passes} passes")
+        notes.append(f"thruster gains did not settle: some thruster's median γ stayed above {s.tolerance:g} after "
+                     f"{s.max_passes} passes")
     est: dict[str, CalEstimate] = {}
     for t in vp.thrusters:
         n = t.name
@@ -71,6 +72,11 @@ def fit_gains(frame, vp: VehicleParams, acfg: AnalysisConfig, s: GainConfig | No
             est[key] = CalEstimate(key, f"thruster {n} effective gain", "", nominal[n], nominal[n], None, None,
                                    "fixed", f"commanded and decidable for {act:.0f} s (< {s.min_active_s:g} s): "
                                    "kept at the file's value")
+            continue
+        if gains[n] <= s.lower * (1 + 1e-9) or gains[n] >= s.upper * (1 - 1e-9):
+            est[key] = CalEstimate(key, f"thruster {n} effective gain", "", nominal[n], gains[n], None, None, "bound",
+                                   f"at its bound ({s.lower:g} … {s.upper:g}): the log's thrust and motion disagree "
+                                   "more than a gain can explain")
             continue
         # the residual γ̃ (≈ 0 at convergence) and its batch-means spread, carried to the gain
         se_g = gains[n] * se if np.isfinite(se) else None
