@@ -182,3 +182,20 @@ def test_cli_rejects_a_bad_span(heavy_logs, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--span" in err[0]
     assert main(["diagnose", str(cal_path), "--span", "10:50"]) == 2  # only with --fit-vehicle
+
+
+def test_real_sea_log_calibration_refuses_rather_than_absorbing_wrong_directions(real_logs, tmp_path, capsys):
+    """The sea-test Heavy log states no MOT_n_DIRECTION (+1 assumed; the ingest's mixer check says
+    motors 3, 4 / 6, 7 disagree). No gain can turn a motor pushing the other way into a healthy
+    one: the calibration says so and writes no file; the verdict on both halves is not FAULT."""
+    from cli.main import main
+
+    out = tmp_path / "sea.toml"
+    code = main(["diagnose", str(real_logs / "ardusub-sea-guided.BIN"), "--fit-vehicle", "--cross-validate",
+                 "-o", str(out), "--json"])
+    import json
+
+    d = json.loads(capsys.readouterr().out)
+    assert code == 1 and d["status"] == "unreliable" and not out.exists() and d["vehicle_file"] is None
+    assert any(p["status"] == "bound" for k, p in d["parameters"].items() if k.startswith("gain_"))
+    assert len(d["judgements"]) == 4 and all(j["verdict"] != "fault" for j in d["judgements"])
