@@ -40,15 +40,16 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
     "fdi": ("mares-analyze fdi LOG --json", {
         "source": S, "status": S, "verdict": S, "events": A, "undecidable": A, "undecidable_fraction": N,
         "delta_max": N, "mode": S, "delta_threshold": N, "decision_threshold": N, "nis": O, "model_fit": O,
-        "model_mismatch": B, "surge_source": S, "warnings": A, "counts": O, "duration_s": N, "config_hash": S,
-        "config": O, "trace_path": S}),
+        "model_mismatch": B, "verdict_detail": O, "surge_source": S, "warnings": A, "counts": O, "duration_s": N,
+        "config_hash": S, "config": O, "trace_path": S}),
     "fdi.any_layout": ("mares-analyze fdi LOG --json, vehicles without a stern/bow pair (one γ per thruster)", {
         "source": S, "status": S, "verdict": S, "vehicle": S, "model_mismatch": B, "mismatch_reasons": A,
-        "events": A, "gamma_median_decidable": O, "nis_ratio": N, "measurements": A, "warnings": A,
-        "duration_s": N, "config_hash": S, "trace_path": S}),
+        "events": A, "gamma_median_decidable": O, "nis_ratio": N, "nis": O, "verdict_detail": O, "measurements": A,
+        "warnings": A, "duration_s": N, "config_hash": S, "trace_path": S}),
     "simulate.replay": ("mares-analyze simulate LOG --json", {
         "source": S, "t0_s": N, "duration_s": N, "start_mode": S, "logged_mode_changes": A,
-        "injected_faults": A, "detections": A, "notes": A, "run": O, "what_if": O, "written": O}),
+        "injected_faults": A, "detections": A, "notes": A, "fdi_verdict": S, "model_fit": O, "what_if_refused": S,
+        "run": O, "what_if": O, "written": O}),
     "simulate.mission": ("mares-analyze simulate --mission NAME --json", {
         "mission": S, "fault": O, "detection": O, "switch_s": N, "window_s": A, "reading": O, "true_depth": O,
         "logged_reading_peak_to_peak_m": N, "surge_mean_mps": N, "pitch_mean_rad": N,
@@ -61,12 +62,12 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
         "config": O, "corrected_vehicle_file": S}),
     "report": ("mares-analyze report LOG --json", {
         "path": S, "name": S, "start_utc": S, "duration_s": N, "status": S, "headline": S,
-        "faulty_thrusters": A, "peak_delta": N, "threshold": N, "detail": S, "model_fit": O,
-        "model_mismatch": B, "analysis_s": N, "write_s": N}),
+        "faulty_thrusters": A, "peak_delta": N, "threshold": N, "detail": S, "model_fit": O, "config_hash": S,
+        "verdict": O, "model_mismatch": B, "analysis_s": N, "write_s": N}),
     "report.fleet": ("mares-analyze report DIR --json", {"index": S, "reports": I, "failed": I, "entries": A}),
     "view": ("mares-analyze view LOG --json", {
         "recording": S, "entities": O, "spawned": B, "analysis_skipped": S, "status": S, "headline": S,
-        "model_mismatch": B, "model_fit": O}),
+        "model_mismatch": B, "model_fit": O, "config_hash": S, "verdict": O}),
     "sample": ("mares-analyze sample NAME -o DIR --json", {
         "mission": S, "description": S, "seed": I, "duration_s": N, "control_dt_s": N, "faults": A,
         "events": A, "files": O}),

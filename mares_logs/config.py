@@ -158,9 +158,23 @@ def to_dict(obj: Any) -> Any:
     return obj
 
 
+#: keys that say where a configuration was read from, not what it is: recorded, never hashed, so
+#: the same configuration has the same hash whatever the install path or file name (issue 15)
+PATH_KEYS = frozenset({"source", "vehicle_source", "analysis_file"})
+
+
+def _without_paths(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _without_paths(v) for k, v in obj.items() if k not in PATH_KEYS}
+    if isinstance(obj, list):
+        return [_without_paths(v) for v in obj]
+    return obj
+
+
 def config_hash(obj: Any) -> str:
-    """Short stable hash of an effective configuration."""
-    blob = json.dumps(to_dict(obj), sort_keys=True, default=str).encode()
+    """Short stable hash of an effective configuration: its values, not the paths of the files
+    they came from (:data:`PATH_KEYS` are left out at every level)."""
+    blob = json.dumps(_without_paths(to_dict(obj)), sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:12]
 
 

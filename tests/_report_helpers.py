@@ -1,10 +1,12 @@
 """Inputs for report tests: a synthetic frame built with ``assemble``, a trace built from
-made-up arrays in the estimation stage's own :class:`Trace` type, and the real detector run
-on it. The numbers exercise the drawing and the verdict logic, they are not physics."""
+made-up arrays in the estimation stage's own :class:`Trace` type, and the real detector and
+verdict run on it; the replay stage's real result on a shipped sample; a diagnosis result of
+its real type. The synthetic numbers exercise the drawing and the wording, they are not physics."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -82,96 +84,50 @@ def make_detection(trace: Trace, mode: str = "threshold"):
     return detect(trace, DetectorConfig(mode=mode))
 
 
+def make_fdi(trace: Trace, det=None):
+    """The estimation stage's whole result (verdict included) for a trace and its detection."""
+    from mares_logs.estimation import AnalysisConfig
+    from mares_logs.estimation.fdi import judge
+
+    det = det if det is not None else make_detection(trace)
+    return judge(trace, det, AnalysisConfig(detector=det.config))
+
+
 def make_inputs(duration_s: float = 120.0, rate_hz: float = 20.0, fault_at_s: float | None = 60.0, **kw):
     from mares_logs.report import ReportInputs, RunProvenance
 
     frame = make_frame(duration_s, rate_hz, fault_at_s, **kw)
     trace = make_trace(frame, fault_at_s)
-    det = make_detection(trace)
-    return ReportInputs(frame=frame, trace=trace, detection=det,
+    return ReportInputs(frame=frame, fdi=make_fdi(trace),
                         config={"detector": {"delta_threshold": 3.0}},
                         provenance=RunProvenance(log_path="synthetic.mcap", log_sha256="ab" * 32,
                                                  config_hash="abc123"))
 
 
-# -- stand-ins with the fields of the later stages' results (replay/compare, diagnosis) -----------
+# -- the later stages' real result types (replay/compare, diagnosis), on real or small inputs ------
 
-@dataclass(frozen=True)
-class FakeSignalMetrics:
-    signal: str
-    n: int
-    rmse: float
-    max_error: float
-
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
+SAMPLE_FAULT_LOG = Path(__file__).resolve().parents[1] / "sample_logs" / "stern_dead_transit.mcap"
 
 
-@dataclass(frozen=True)
-class FakeComparison:
-    whole: dict
+@functools.lru_cache(maxsize=1)
+def make_replay():
+    """The replay stage's real result on a shipped sample (stern dies at 40 s): as recorded and
+    the what-if reconfiguration (120 s)."""
+    from mares_logs.analysis.replay import replay
+    from mares_logs.ingest import load_input
+    from mares_logs.vehicle import load_vehicle
+
+    return replay(load_input(SAMPLE_FAULT_LOG), load_vehicle(), "as_recorded", what_if=True)
 
 
-@dataclass
-class FakeRun:
-    label: str
-    simulated: object
-    comparison: FakeComparison
-    schedule: list
+def make_diagnosis():
+    """A diagnosis stage result (its real type) with one significant correction."""
+    from mares_logs.analysis.diagnose import Diagnosis
+    from mares_logs.analysis.identify import ParameterEstimate
 
-
-@dataclass
-class FakeReplayInputs:
-    notes: list
-
-
-@dataclass
-class FakeReplay:
-    run: FakeRun
-    inputs: FakeReplayInputs
-    what_if: FakeRun | None = None
-
-    def summary(self) -> str:
-        return "simulated vs recorded over t = 0.0–60.0 s (1 segment(s))"
-
-
-def make_replay(duration_s: float = 60.0, what_if: bool = True) -> FakeReplay:
-    def run(label, shift):
-        sim = make_frame(duration_s=duration_s, fault_at_s=None, gap=None)
-        sim.data["depth_m"] = sim.data["depth_m"] + shift
-        metrics = {"depth_m": FakeSignalMetrics("depth_m", 1000, 0.1 + shift, 0.3 + shift)}
-        return FakeRun(label, sim, FakeComparison(metrics), [(0.0, "normal"), (31.0, "bow_only")])
-
-    return FakeReplay(run("as_recorded", 0.05), FakeReplayInputs(["plant fault: bow dead from 30 s"]),
-                      run("what-if: reconfigure to bow_only", 0.02) if what_if else None)
-
-
-@dataclass
-class FakeEstimate:
-    label: str
-    value: float
-    ci95: tuple
-    nominal: float
-    unit: str
-    significant: bool
-    status: str = "estimated"
-
-    def to_dict(self) -> dict:
-        return dict(self.__dict__)
-
-
-@dataclass
-class FakeDiagnosis:
-    status: str
-    findings: list
-    parameters: dict
-    warnings: list
-
-    def summary_lines(self) -> list:
-        return ["dive: model-error diagnosis", "buoyancy margin 7.9 N (vehicle file 3.0 N)"]
-
-
-def make_diagnosis() -> FakeDiagnosis:
-    est = FakeEstimate("buoyancy margin", 7.9, (7.1, 8.7), 3.0, "N", True)
-    return FakeDiagnosis("ok", ["buoyancy is 4.9 N higher than the vehicle file says"],
-                         {"buoyancy_margin_n": est}, ["short fit window"])
+    est = ParameterEstimate("buoyancy_margin_n", "buoyancy margin", "N", 3.0, 7.9, 0.4, (7.1, 8.7), "estimated")
+    return Diagnosis(source="dive", status="ok", reason="", parameters={"buoyancy_margin_n": est},
+                     depth_offset_m=None, depth_offset_se_m=None, depth_offset_note="", attribution=None,
+                     improvement=None, improvement_note="", warnings=["short fit window"], fit_range_s=(0.0, 60.0),
+                     holdout_range_s=None, detector_events=[], residual_rms={}, residual_sigma_ratio={},
+                     excitation={}, counts={"fit_windows": 7, "fitted_s": 56.0}, vehicle_source="")

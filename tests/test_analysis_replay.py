@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -67,7 +68,10 @@ def test_as_recorded_follows_the_logged_mode_changes(vp):
     assert np.all(fs[ts > t_switch + 0.1] == 0.0)
 
 
-def test_what_if_reconfigures_at_the_detected_time_on_a_log_that_kept_its_controller(vp):
+def test_what_if_reconfigures_at_the_supervisors_time_on_a_log_that_kept_its_controller(vp):
+    """The what-if switches where the in-loop supervisor would: the detection plus its
+    identification window ([detector] identify_window_s), not at the detection instant."""
+    from mares_logs.estimation import load_analysis_config
     from mares_logs.ingest import load_input
 
     rec = load_input(SAMPLE)
@@ -75,14 +79,23 @@ def test_what_if_reconfigures_at_the_detected_time_on_a_log_that_kept_its_contro
     r = replay(rec, vp, "as_recorded", what_if=True)
     det = r.inputs.detections[0]
     assert det["thruster"] == "stern"
+    wait = load_analysis_config().detector.identify_window_s
+    assert wait > 0
+    t_sw = det["detected_s"] + wait
     wi = r.what_if
-    assert wi is not None and wi.schedule[-1] == (pytest.approx(det["detected_s"]), "bow_only")
+    assert wi is not None and wi.schedule[-1] == (pytest.approx(t_sw), "bow_only")
     tm, mode = wi.simulated.series("mode")
-    assert set(mode[tm > det["detected_s"] + 0.1]) == {"bow_only"}
+    assert set(mode[(tm > det["detected_s"] + 0.1) & (tm < t_sw - 0.1)]) == {"normal"}  # still waiting
+    assert set(mode[tm > t_sw + 0.1]) == {"bow_only"}
     ts, fs = wi.simulated.series("thrust_stern_n")
-    assert np.all(fs[ts > det["detected_s"] + 0.1] == 0.0)
+    assert np.all(fs[ts > t_sw + 0.1] == 0.0)
     tu, uref = wi.simulated.series("surge_ref_mps")
-    assert np.all(uref[tu > det["detected_s"] + 0.2] >= 0.8 - 1e-9)
+    assert np.all(uref[tu > t_sw + 0.2] >= 0.8 - 1e-9)
+    # configurable: at the detection instant
+    rcfg = load_replay_config()
+    now = replay(rec, vp, "as_recorded", what_if=True,
+                 rcfg=replace(rcfg, replay=replace(rcfg.replay, what_if_switch="detection")))
+    assert now.what_if.schedule[-1] == (pytest.approx(det["detected_s"]), "bow_only")
     # prediction: after the switch, depth is held near the reference (nose-sensor reading)
     td, zd = wi.simulated.series("depth_m")
     tr, zr = wi.simulated.series("depth_ref_m")
@@ -129,3 +142,49 @@ def test_replay_of_a_third_party_dataflash_log(real_logs, vp):
     assert {"depth_m", "pitch_rad"} <= set(w) and w["depth_m"].n > 100
     assert np.isfinite(w["depth_m"].rmse)
     assert r.run.simulated.t[0] == pytest.approx(r.inputs.t0_s)
+
+
+def test_replay_reports_thrust_residuals_and_a_model_fit_verdict(vp):
+    """Both loops track the same reference, so depth RMSE stays small with a wrong model; the
+    thrust residuals (recorded − simulated command) show it: the +5 N buoyancy sample does not
+    fit (a steady residual on both thrusters), the shipped fault sample does."""
+    from mares_logs.ingest import load_input
+
+    cfg = load_replay_config()
+    wrong = replay(load_input(SAMPLE.with_name("healthy_buoyancy_plus5n.mcap")), vp, "as_recorded")
+    right = replay(load_input(SAMPLE), vp, "as_recorded")
+    for r in (wrong, right):
+        assert {x.thruster for x in r.fit.residuals} == {"stern", "bow"}
+        assert r.run.comparison.whole["depth_m"].rmse < 0.05  # tracking alone cannot tell them apart
+    assert wrong.fit.verdict == "does_not_fit"
+    assert all(x.mean_n > cfg.fit.max_residual_mean_n for x in wrong.fit.residuals)  # more buoyancy: push down
+    assert any("steady load" in reason for reason in wrong.fit.reasons)
+    assert right.fit.verdict == "fits" and not right.fit.reasons
+    assert all(abs(x.mean_n) < cfg.fit.max_residual_mean_n for x in right.fit.residuals)
+    d = wrong.to_dict()["model_fit"]
+    assert d["verdict"] == "does_not_fit" and len(d["thrust_residuals"]) == 2
+    assert "model fit: DOES NOT FIT" in wrong.summary() and "thrust residual" in wrong.summary()
+
+
+def test_what_if_is_refused_on_events_the_fdi_stage_does_not_trust(vp, tmp_path, capsys):
+    """With a model-mismatch verdict the detector's events are not evidence: no plant fault is
+    injected, no what-if is run, and the command says why with exit 1."""
+    from mares_analyze.main import main
+
+    from mares_logs.estimation import load_analysis_config
+    from mares_logs.ingest import load_input
+
+    strict = tmp_path / "strict.toml"
+    strict.write_text("[detector]\nmax_nis_ratio = 1.05\n")
+    log = SAMPLE.with_name("bow_fault_hover.mcap")
+    r = replay(load_input(log), vp, "as_recorded", what_if=True, analysis=load_analysis_config(strict))
+    assert r.inputs.verdict.kind == "model_mismatch" and r.inputs.verdict.untrusted_events
+    assert r.what_if is None and "not trusted" in r.what_if_refused
+    assert r.inputs.faults == [] and r.fit.verdict == "does_not_fit"
+    code = main(["simulate", str(log), "--analysis", str(strict), "--what-if", "-q"])
+    err = capsys.readouterr().err
+    assert code == 1 and "what-if refused" in err and "MODEL MISMATCH" in err and len(err.splitlines()) == 1
+    # the shipped limit trusts the same log's event: the what-if runs
+    assert main(["simulate", str(log), "--what-if", "-q", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["what_if"] is not None and out["what_if_refused"] is None

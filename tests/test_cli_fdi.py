@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import types
 
 import pytest
 from _fdi_helpers import sim
@@ -88,47 +87,53 @@ def test_samples_fit_the_model(repo, capsys):
     assert out["model_mismatch"] is False and out["model_fit"]["ratio"] < 1.5
 
 
+def _stage(events, ratio=1.0, scope="over the log"):
+    """A real FdiResult around a synthetic trace, with given events and model-fit NIS ratio."""
+    import numpy as np
+    from _report_helpers import make_frame, make_trace
+
+    from mares_logs.estimation import DetectionResult, NisSummary
+    from mares_logs.estimation.fdi import FdiResult
+
+    cfg = load_analysis_config()
+    trace = make_trace(make_frame())
+    n = trace.t.size
+    det = DetectionResult(events=events, undecidable=[], t=trace.t, delta=np.zeros(n), statistic=np.zeros(n),
+                          decision_threshold=0.3, decidable=np.ones(n, bool), undecidable_mask=np.zeros(n, bool),
+                          config=cfg.detector)
+    fit = NisSummary(1000, 3000, 3000 * ratio, ratio, 0.9, 1.1, 0.99, {})
+    return FdiResult(trace=trace, detection=det, nis=fit, config=cfg, config_hash="x", model_fit=fit,
+                     model_fit_scope=scope)
+
+
+def _event(thruster, gamma_ci):
+    from mares_logs.estimation import FaultEvent
+
+    g = sum(gamma_ci) / 2
+    other = (0.0, (-0.1, 0.1))
+    gs, gb = ((g, gamma_ci), other) if thruster == "stern" else (other, (g, gamma_ci))
+    return FaultEvent(thruster=thruster, onset_s=1.0, detected_s=2.0, identified_s=3.0, peak_delta=9.0, peak_s=3.0,
+                      end_s=4.0, gamma_stern=gs[0], gamma_stern_ci95=gs[1], gamma_bow=gb[0], gamma_bow_ci95=gb[1],
+                      confidence=0.99, mode="integrated")
+
+
 def test_event_needing_a_stronger_thruster_is_a_model_mismatch():
     """A fault only removes thrust: an event whose faulty-thruster γ lies wholly below
     min_fault_gamma is reported as MODEL MISMATCH, one with γ > 0 stays a FAULT."""
-    from dataclasses import replace
-
-    from mares_logs.estimation.fdi import FdiResult, verdict
-
-    class _Fit:
-        ratio = 1.0
-
-    def result(gamma_stern_ci):
-        ev = types.SimpleNamespace(thruster="stern", gamma_stern=sum(gamma_stern_ci) / 2,
-                                   gamma_stern_ci95=gamma_stern_ci, gamma_bow=0.0, gamma_bow_ci95=(-0.1, 0.1),
-                                   onset_s=1.0, detected_s=2.0, peak_delta=9.0, peak_s=3.0, identified_s=3.0)
-        det = types.SimpleNamespace(events=[ev])
-        cfg = load_analysis_config()
-        return FdiResult(trace=None, detection=det, nis=_Fit(), config=replace(cfg), config_hash="x",
-                         model_fit=_Fit())
-
-    weaker = result((0.8, 1.2))
-    assert not weaker.model_mismatch and verdict(weaker).startswith("FAULT on stern")
-    stronger = result((-1.4, -1.0))
-    assert stronger.model_mismatch and verdict(stronger).startswith("MODEL MISMATCH")
+    weaker = _stage([_event("stern", (0.8, 1.2))])
+    assert not weaker.model_mismatch and weaker.verdict.text.startswith("FAULT on stern")
+    assert weaker.verdict.kind == "fault" and [e.thruster for e in weaker.verdict.events] == ["stern"]
+    stronger = _stage([_event("stern", (-1.4, -1.0))])
+    assert stronger.model_mismatch and stronger.verdict.text.startswith("MODEL MISMATCH")
+    # the detector's event is kept, as not trusted, never as a fault
+    assert stronger.verdict.kind == "model_mismatch" and not stronger.verdict.events
+    assert [e.thruster for e in stronger.verdict.untrusted_events] == ["stern"]
 
 
 def test_no_nis_mismatch_without_a_clean_stretch_before_the_event():
     """An event with no stretch before it to judge the fit: the whole-log NIS contains the
     fault itself, so it must not turn the verdict into MODEL MISMATCH."""
-    from mares_logs.estimation.fdi import FdiResult
-
-    class _Fit:
-        ratio = 5.0
-
-    ev = types.SimpleNamespace(thruster="bow", gamma_bow=1.0, gamma_bow_ci95=(0.9, 1.1), gamma_stern=0.0,
-                               gamma_stern_ci95=(-0.1, 0.1))
-    cfg = load_analysis_config()
-
-    def result(events, scope):
-        return FdiResult(trace=None, detection=types.SimpleNamespace(events=events), nis=_Fit(), config=cfg,
-                         config_hash="x", model_fit=_Fit(), model_fit_scope=scope)
-
-    assert not result([ev], "over the log").model_mismatch
-    assert result([ev], "before the first event").model_mismatch
-    assert result([], "over the log").model_mismatch
+    ev = _event("bow", (0.9, 1.1))
+    assert not _stage([ev], 5.0, "over the log").model_mismatch
+    assert _stage([ev], 5.0, "before the first event").model_mismatch
+    assert _stage([], 5.0, "over the log").model_mismatch

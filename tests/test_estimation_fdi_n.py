@@ -60,13 +60,13 @@ def test_heavy_dead_m7_is_a_fault_on_m7():
     e = res.detection.events[0]
     assert e.ambiguity == ("m7",) and 44.0 < e.onset_s < e.detected_s < 47.0  # dies at 45 s
     assert e.gamma_ci95[0] < 1.0 < e.gamma_ci95[1]
-    assert res.verdict().startswith("FAULT on m7")
+    assert res.verdict.text.startswith("FAULT on m7")
 
 
 def test_bluerov2_healthy_sample_has_no_fault():
     res = run_fdi_n(_frame(SAMPLES / "rov2_healthy.bin"), load_vehicle("bluerov2"), load_analysis_config())
     assert res.detection.events == [] and not res.model_mismatch
-    assert res.verdict().startswith("no fault detected")
+    assert res.verdict.text.startswith("no fault detected")
     assert 0.5 < res.nis_ratio < 2.0
 
 
@@ -76,7 +76,7 @@ def test_real_sea_log_is_not_called_a_fault(real_logs):
     verdict must say the model does not explain the data, not FAULT."""
     res = run_fdi_n(_frame(real_logs / "ardusub-sea-guided.BIN"), load_vehicle("bluerov2_heavy"),
                     load_analysis_config())
-    v = res.verdict()
+    v = res.verdict.text
     assert not v.startswith("FAULT"), v
     if res.detection.events:
         assert res.model_mismatch and any("mixer check" in r for r in res.mismatch_reasons)
@@ -116,10 +116,14 @@ def test_report_shows_the_same_n_thruster_verdict_as_fdi(tmp_path, capsys):
 
 
 def test_report_draws_every_thruster():
-    from mares_logs.report.html import _timeseries_rows
+    from mares_logs.report.html import _detection, _timeseries_rows
     from mares_logs.report.pipeline import analyze_log
 
-    rows = {r.key: r for r in _timeseries_rows(analyze_log(SAMPLES / "heavy_dead_m7.bin"), None)}
-    assert {"thrust_any", "gamma_n", "delta_n"} <= set(rows)
-    assert [t["name"] for t in rows["gamma_n"].traces] == [f"γ m{i}" for i in range(1, 9)]
-    assert len(rows["thrust_any"].traces) == 8 and all(len(t["x"]) > 100 for t in rows["gamma_n"].traces)
+    inputs = analyze_log(SAMPLES / "heavy_dead_m7.bin")
+    rows = {r.key: r for r in _timeseries_rows(inputs, _detection(inputs))}
+    assert {"thrust_any", "gamma", "delta", "statistic", "innovations", "nis"} <= set(rows)
+    assert [t["name"] for t in rows["gamma"].traces] == [f"γ_m{i}" for i in range(1, 9)]
+    assert len(rows["thrust_any"].traces) == 8 and all(len(t["x"]) > 100 for t in rows["gamma"].traces)
+    # the detection of m7 is marked on δ, and the undecidable stretches are shaded
+    marks = [t for t in rows["delta"].traces if t["name"] == "detections"]
+    assert marks and marks[0]["text"] == ["m7"] and rows["delta"].shade

@@ -125,7 +125,7 @@ def test_every_writer_is_atomic(tmp_path, replaced):
     inputs = make_inputs(duration_s=30.0, rate_hz=10.0, fault_at_s=15.0)
     for target, write in (
         (tmp_path / "f.parquet", lambda p: save_frame(inputs.frame, p)),
-        (tmp_path / "t.parquet", lambda p: inputs.trace.save(p)),
+        (tmp_path / "t.parquet", lambda p: inputs.fdi.trace.save(p)),
         (tmp_path / "r.html", lambda p: write_report(inputs, p)),
         (tmp_path / "r.rrd", lambda p: write_recording(inputs, p)),
     ):

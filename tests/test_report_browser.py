@@ -34,7 +34,7 @@ def browser():
 @pytest.mark.browser
 def test_report_draws_every_plot_without_errors(tmp_path, browser):
     inputs = make_inputs(duration_s=600.0, rate_hz=50.0, idle_bow=(400.0, 420.0))
-    inputs.comparison = make_replay(600.0)
+    inputs.comparison = make_replay()
     inputs.diagnosis = make_diagnosis()
     out = tmp_path / "report.html"
     write_report(inputs, out)

@@ -69,7 +69,7 @@ def test_fleet_names_are_unique_and_links_are_relative(logs, tmp_path, capsys):
         assert report.exists()
         want = "fault" if name == "a/b.parquet" else "no_fault"
         assert status == want, (name, status)
-        assert ("FAULT: bow thruster" in report.read_text()) == (want == "fault"), (name, href)
+        assert ("FAULT on bow thruster" in report.read_text()) == (want == "fault"), (name, href)
 
 
 def test_single_log_report_and_view(logs, tmp_path, capsys):
@@ -79,7 +79,7 @@ def test_single_log_report_and_view(logs, tmp_path, capsys):
     assert s["status"] == "fault" and s["faulty_thrusters"] == ["bow"]
     assert s["peak_delta"] > s["threshold"]
     html = (tmp_path / "r.html").read_text()
-    assert "FAULT: bow thruster" in html
+    assert "FAULT on bow thruster" in html
     assert main(["view", str(log), "-o", str(tmp_path / "r.rrd"), "--json"]) == 0
     v = json.loads(capsys.readouterr().out)
     assert (tmp_path / "r.rrd").stat().st_size > 10_000

@@ -8,11 +8,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _report_helpers import make_detection, make_diagnosis, make_frame, make_inputs, make_replay, make_trace
+from _report_helpers import make_detection, make_diagnosis, make_fdi, make_frame, make_inputs, make_replay, make_trace
 
+from mares_logs.estimation import AnalysisConfig, DetectorConfig
+from mares_logs.estimation.fdi import judge
 from mares_logs.report import ReportInputs, RunProvenance, file_sha256, render, write_report
-from mares_logs.report.adapt import detection_view
-from mares_logs.report.summary import fmt_duration, mission_summary, verdict
+from mares_logs.report.summary import fmt_duration, mission_summary, verdict_lines
 
 FIG = re.compile(r"<script type='application/json' id='fig-([\w-]+)'>(.*?)</script>", re.S)
 
@@ -35,7 +36,9 @@ def test_report_is_self_contained_and_verdict_comes_first(tmp_path):
                                              "diagnosis", "configuration", "provenance")]
     assert idx == sorted(idx)
     verdict_html = html[idx[0]:idx[1]]
-    assert "FAULT: bow thruster" in verdict_html and "60.0 s" in verdict_html
+    # the headline is the estimation stage's verdict text, as fdi prints it
+    assert s.headline == inputs.fdi.verdict.text and s.headline.startswith("FAULT on bow thruster")
+    assert f"<h2 class='verdict-text'>{s.headline}</h2>" in verdict_html and "60.0 s" in verdict_html
     assert "95 % interval" in verdict_html and "confidence" in verdict_html.lower()
     assert "ab" * 32 in html and "abc123" in html  # provenance: log hash, configuration hash
 
@@ -52,7 +55,7 @@ def test_plots_share_one_time_axis_and_are_decimated():
         assert len(tr["x"]) <= 4100, tr["name"]
     # the extremes survive decimation: the drawn δ peak is the detector's peak
     delta = next(tr for tr in main["data"] if tr["name"] == "fault measure δ")
-    peak = float(np.nanmax(inputs.detection.delta))
+    peak = float(np.nanmax(inputs.fdi.detection.delta))
     assert abs(max(v for v in delta["y"] if v is not None) - peak) < 1e-3
     keys = [a["text"] for a in lay["annotations"]]
     for title in ("Depth", "Pitch", "Thruster commands", "Loss of effectiveness", "Fault measure",
@@ -63,14 +66,15 @@ def test_plots_share_one_time_axis_and_are_decimated():
 def test_no_fault_verdict_states_what_was_judged():
     frame = make_frame(fault_at_s=None, idle_bow=(70.0, 80.0))
     trace = make_trace(frame, fault_at_s=None)
-    det = make_detection(trace)
-    v = verdict(detection_view(det))
-    assert v.status == "no_fault" and not v.events
+    fdi = make_fdi(trace)
+    v = fdi.verdict
+    assert v.kind == "no_fault" and not v.events
     assert 0.0 < v.decidable_fraction < 1.0
-    assert any("could not be judged" in line for line in v.lines)
-    assert {u["reason"].split()[0] for u in v.undecidable} >= {"bow", "no"}
-    html = render(ReportInputs(frame=frame, trace=trace, detection=det))
-    assert "No thruster fault detected" in html and "Undecidable stretches" in html
+    assert any("could not be judged" in line for line in verdict_lines(v))
+    assert {u.reason.split()[0] for u in v.undecidable} >= {"bow", "no"}
+    html = render(ReportInputs(frame=frame, fdi=fdi))
+    assert v.text.startswith("no fault detected where decidable") and v.text in html
+    assert "Undecidable stretches" in html
 
 
 def test_not_analysed_report_says_why_and_still_draws_the_frame():
@@ -100,16 +104,21 @@ def test_mission_summary_and_data_quality_from_the_frame_and_ingest_report():
 
 def test_optional_sections_render_when_given():
     inputs = make_inputs(duration_s=60.0, fault_at_s=30.0)
-    html = render(replace(inputs, comparison=make_replay(), diagnosis=make_diagnosis()))
+    rep, diag = make_replay(), make_diagnosis()
+    html = render(replace(inputs, comparison=rep, diagnosis=diag))
     figs = _figures(html)
     assert "comparison" in figs
     assert {tr["name"] for tr in figs["comparison"]["data"]} == {
-        "recorded", "simulated: as_recorded", "simulated: what-if: reconfigure to bow_only"}
+        "recorded", "simulated: as_recorded", f"simulated: {rep.what_if.label}"}
+    assert rep.what_if.label.startswith("what-if: reconfigure to bow_only")
     assert figs["comparison"]["timeaxis"] is True  # zooms together with the main plots
     cmp_html = html[html.index("id='comparison'"):html.index("id='diagnosis'")]
-    assert "RMSE" in cmp_html and "0.15" in cmp_html and "plant fault: bow dead" in cmp_html
+    rmse = rep.run.comparison.whole["depth_m"].rmse
+    assert "RMSE" in cmp_html and f"{rmse:.4g}" in cmp_html
+    # the replay's model-fit verdict and thrust residuals are shown beside the tracking errors
+    assert "model fit: FITS" in cmp_html and "thrust residual" in cmp_html
     diag_html = html[html.index("id='diagnosis'"):html.index("id='log-events'")]
-    assert "buoyancy is 4.9 N higher" in diag_html and "7.1 … 8.7" in diag_html
+    assert diag.findings[0] in diag_html and "7.1 … 8.7" in diag_html
     assert "short fit window" in diag_html and "Full diagnosis" in diag_html
     plain = render(inputs)
     assert "No simulation was compared" in plain and "No model-error diagnosis" in plain
@@ -144,12 +153,14 @@ def test_number_formats_do_not_overclaim():
 def test_mostly_undecidable_dive_claims_no_fault_either_way():
     frame = make_frame(fault_at_s=None, idle_bow=(10.0, 110.0))
     trace = make_trace(frame, fault_at_s=None)
-    v = verdict(detection_view(make_detection(trace)), min_decidable_fraction=0.5)
-    assert v.status == "undecidable" and v.headline.startswith("Mostly undecidable")
-    assert v.decidable_fraction < 0.5 and "bow thruster idle" in " ".join(v.lines)
+    det = make_detection(trace)
+    v = judge(trace, det, AnalysisConfig(detector=DetectorConfig(mode="threshold", min_decidable_fraction=0.5))).verdict
+    assert v.kind == "undecidable" and v.text.startswith("UNDECIDABLE: only")
+    assert v.decidable_fraction < 0.5 and "bow thruster idle" in " ".join(verdict_lines(v))
     # the same dive with a lower bar is called healthy, saying how much was judged
-    v2 = verdict(detection_view(make_detection(trace)), min_decidable_fraction=0.1)
-    assert v2.status == "no_fault" and "could not be judged" in v2.lines[1]
+    cfg = AnalysisConfig(detector=DetectorConfig(mode="threshold", min_decidable_fraction=0.1))
+    v2 = judge(trace, det, cfg).verdict
+    assert v2.kind == "no_fault" and "could not be judged" in verdict_lines(v2)[1]
 
 
 def test_report_settings_are_strict_and_used(tmp_path):

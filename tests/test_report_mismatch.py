@@ -69,7 +69,7 @@ def test_sample_log_with_a_real_fault_still_reads_fault(fleet):
     s = by[SAMPLE.name]["summary"]
     assert s["status"] == "fault" and s["model_mismatch"] is False
     assert s["faulty_thrusters"] == ["bow"]
-    assert s["headline"].startswith("FAULT: bow thruster")
+    assert s["headline"].startswith("FAULT on bow thruster")
     assert s["model_fit"]["mismatch"] is False and s["model_fit"]["ratio"] <= s["model_fit"]["limit"]
     box = _verdict_section((out / by[SAMPLE.name]["report"]).read_text())
     assert "data-status='fault'" in box and "untrusted" not in box and "MODEL MISMATCH" not in box
@@ -101,10 +101,11 @@ def strict(tmp_path_factory):
 def test_report_inputs_carry_the_stage_result(strict):
     _, inputs = strict
     assert inputs.fdi is not None and inputs.fdi.model_mismatch
-    assert inputs.trace is inputs.fdi.trace and inputs.detection is inputs.fdi.detection
-    fit = inputs.model_fit
-    assert fit.mismatch and fit.ratio == inputs.fdi.model_fit.ratio and fit.limit == 1.05
-    assert fit.nis_mismatch and fit.implausible_events == []  # the NIS reason alone: γ_b ≈ 2 is a fault
+    assert inputs.verdict is inputs.fdi.verdict  # the report renders the stage's own verdict
+    fit = inputs.verdict.model_fit
+    assert fit.mismatch and fit.nis_ratio == inputs.fdi.model_fit.ratio and fit.limit == 1.05
+    assert inputs.fdi.nis_mismatch and inputs.fdi.implausible_events == []  # the NIS reason alone: γ_b ≈ 2
+    assert len(inputs.verdict.reasons) == 1 and "mean NIS/dof" in inputs.verdict.reasons[0]
     assert fit.scope == "before the first event"
     assert inputs.fdi.detection.events  # the detector did flag the bow, but the verdict does not trust it
 
@@ -116,7 +117,7 @@ def test_report_of_inputs_shows_the_stage_verdict(strict, tmp_path):
     assert summ.model_fit["ratio"] == inputs.fdi.model_fit.ratio
     box = _verdict_section((tmp_path / "r.html").read_text())
     assert "(before the first event, " in box and "model mismatch above 1.05" in box
-    assert "The filter is inconsistent with this log" in box and "push harder" not in box
+    assert "Reason: mean NIS/dof" in box and "push harder" not in box
 
 
 def test_rerun_recording_carries_the_verdict(strict, tmp_path):

@@ -16,7 +16,7 @@ from mares_logs.report.rerun_rec import entity_for, rerun_executable, write_reco
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory):
     inputs = make_inputs(duration_s=60.0, rate_hz=20.0, fault_at_s=30.0)
-    inputs.comparison = make_replay(60.0)
+    inputs.comparison = make_replay()
     path = tmp_path_factory.mktemp("rrd") / "dive.rrd"
     counts = write_recording(inputs, path)
     return inputs, path, counts
@@ -48,15 +48,15 @@ def test_loaded_back_entities_and_counts(recording):
         "/thrusters/stern_n": int(frame.data["thrust_stern_n"].notna().sum()),
         "/thrusters/bow_n": int(frame.data["thrust_bow_n"].notna().sum()),
         "/guidance/depth_ref_m": int(frame.data["depth_ref_m"].notna().sum()),
-        "/ekf/gamma/stern": len(inputs.trace),
-        "/ekf/gamma/bow": len(inputs.trace),
-        "/fdi/delta": int(np.isfinite(inputs.detection.delta).sum()),
-        "/fdi/events": len(inputs.detection.events),
+        "/ekf/gamma/stern": len(inputs.fdi.trace),
+        "/ekf/gamma/bow": len(inputs.fdi.trace),
+        "/fdi/delta": int(np.isfinite(inputs.fdi.detection.delta).sum()),
+        "/fdi/events": len(inputs.fdi.detection.events),
         "/events": len(frame.events),
     }
     for path_, n in expected.items():
         assert rows.get(path_) == n == counts[path_], (path_, rows.get(path_), n)
-    assert len(inputs.detection.events) == 1
+    assert len(inputs.fdi.detection.events) == 1
     sim = inputs.comparison.run.simulated
     assert rows["/sim/nav/depth_m"] == int(sim.data["depth_m"].notna().sum())
     assert "/sim_2/nav/depth_m" in rows  # the what-if run

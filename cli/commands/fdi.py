@@ -33,39 +33,17 @@ def register(sub) -> argparse.ArgumentParser:
     return p
 
 
-def _suggested_vehicle(frame) -> str | None:
-    """The shipped vehicle the log itself names (ArduSub FRAME_CONFIG), else None (MARES)."""
-    v = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle") or {}
-    return v.get("name") or None
-
-
-def _run_any_layout(args, frame, vp, acfg) -> int:
-    """Vehicles without the paper's stern/bow pair: one γ per thruster (estimation.fdi_n)."""
-    from mares_logs.estimation.fdi_n import format_summary_n, run_fdi_n
-
-    res = run_fdi_n(frame, vp, acfg, mode=args.mode)
-    if args.trace:
-        res.trace.save(args.trace)
-    if args.json:
-        print_json({**res.to_dict(), "trace_path": args.trace}, "fdi.any_layout")
-    else:
-        print(format_summary_n(res))
-        if args.trace:
-            print(f"trace: {args.trace} ({res.trace.t.size} steps)")
-    return fail_on_code(args, [res.status])
-
-
 def run(args) -> int:
     from mares_logs.estimation import load_analysis_config
-    from mares_logs.estimation.fdi import format_summary, run_fdi
+    from mares_logs.estimation.fdi import FdiResult, format_summary
+    from mares_logs.estimation.fdi_n import format_summary_n
+    from mares_logs.pipeline import fdi_stage, suggested_vehicle
     from mares_logs.vehicle import load_vehicle
 
     acfg = load_analysis_config(args.config)
     with progress_bar(want_progress(args), "reading") as prog:
         frame = load_log(args, args.log, prog)
-    vp = load_vehicle(args.vehicle or _suggested_vehicle(frame))
-    if not (vp.has_vertical_pair and frame.has("thrust_stern_n") and frame.has("thrust_bow_n")):
-        return _run_any_layout(args, frame, vp, acfg)
+    vp = load_vehicle(args.vehicle or suggested_vehicle(frame))
     bar = None
     progress = None
     if want_progress(args):
@@ -78,18 +56,20 @@ def run(args) -> int:
             bar.n = done
             bar.refresh()
     try:
-        res = run_fdi(frame, vp, acfg, mode=args.mode, progress=progress)
+        res = fdi_stage(frame, vp, acfg, mode=args.mode, progress=progress)
     finally:
         if bar is not None:
             bar.close()
+    pair = isinstance(res, FdiResult)
     if args.trace:
         res.trace.save(args.trace)
     if args.json:
-        out = res.to_dict()
-        out["trace_path"] = args.trace
-        print_json(out, "fdi")
+        if pair:
+            print_json({**res.to_dict(), "trace_path": args.trace}, "fdi")
+        else:
+            print_json({**res.to_dict(), "trace_path": args.trace}, "fdi.any_layout")
     else:
-        print(format_summary(res))
+        print(format_summary(res) if pair else format_summary_n(res))
         if args.trace:
-            print(f"trace: {args.trace} ({len(res.trace)} steps)")
-    return fail_on_code(args, [res.status])
+            print(f"trace: {args.trace} ({res.trace.t.size} steps)")
+    return fail_on_code(args, [res.verdict.kind])

@@ -27,9 +27,13 @@ def register(sub) -> argparse.ArgumentParser:
             "bow_only, stern_only, or as_recorded (switching at the logged mode changes; at the detected "
             "fault if the log has no mode). Prints RMSE, maximum error, steady-state error, oscillation "
             "amplitude and settling time of depth, pitch and thruster commands, simulated vs recorded, "
-            "over the whole log and per segment (split at mode changes and reference steps). --what-if "
-            "adds a run that reconfigures at the detected fault time: what a vehicle that kept its normal "
-            "controller would have done. (2) simulate --mission NAME --reconfigure: run a mission with "
+            "over the whole log and per segment (split at mode changes and reference steps), the thrust "
+            "residuals (recorded − simulated command, mean and RMS per thruster) and a model-fit verdict "
+            "from them. --what-if adds a run that reconfigures where the in-loop supervisor would (the "
+            "detection + its identification window; replay.toml what_if_switch): what a vehicle that kept its "
+            "normal controller would have done; it is refused (exit 1, with the reason) when the FDI verdict "
+            "does not trust its events (model mismatch) or found none. (2) simulate --mission NAME --reconfigure: "
+            "run a mission with "
             "the EKF and detector inside the loop; on a detected fault the controller switches to the "
             "one-thruster mode and the surge speed is raised; prints the depth RMS error and "
             "peak-to-peak after convergence (the paper's scenarios: paper_bow_only_z060, "
@@ -137,6 +141,9 @@ def run(args) -> int:
         print(res.summary())
         for k, v in written.items():
             print(f"wrote {k} frame: {v}")
+    if res.what_if_refused:  # asked for a what-if the FDI stage cannot back: an analysis failure (exit 1)
+        print(f"mares-analyze: error: {args.log}: what-if refused: {res.what_if_refused}", file=sys.stderr)
+        return 1
     return 0
 
 

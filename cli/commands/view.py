@@ -39,7 +39,6 @@ def register(sub) -> argparse.ArgumentParser:
 def run(args) -> int:
     from mares_logs.report.pipeline import analyze_log
     from mares_logs.report.rerun_rec import display_available, spawn_viewer, write_recording
-    from mares_logs.report.summary import inputs_verdict
 
     path = Path(args.log)
     out = Path(args.output) if args.output else Path.cwd() / f"{path.stem}.rrd"
@@ -57,13 +56,16 @@ def run(args) -> int:
         else:
             print(f"mares-analyze: note: no display here (DISPLAY/WAYLAND_DISPLAY unset); open {out} "
                   "with 'rerun FILE' on a machine with a screen", file=sys.stderr)
-    v = inputs_verdict(inputs)
+    v = inputs.verdict
     if args.json:
         print_json({"recording": str(out), "entities": counts, "spawned": spawned,
-                    "analysis_skipped": inputs.analysis_skipped, "status": v.status, "headline": v.headline,
-                    "model_mismatch": v.model_mismatch, "model_fit": v.model_fit}, "view")
+                    "analysis_skipped": inputs.analysis_skipped, "status": v.kind, "headline": v.text,
+                    "model_mismatch": v.model_mismatch,
+                    "model_fit": v.model_fit.to_dict() if inputs.fdi is not None else None,
+                    "config_hash": inputs.fdi.config_hash if inputs.fdi is not None else "",
+                    "verdict": v.to_dict()}, "view")
         return 0
-    print(v.headline)
+    print(v.text)
     if inputs.analysis_skipped:
         print(f"note: {inputs.analysis_skipped}")
     print(f"wrote {out}: {len(counts)} entities, {sum(counts.values()):,} samples")

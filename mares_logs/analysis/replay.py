@@ -42,6 +42,8 @@ from ..control.reconfigure import ScheduledSupervisor
 from ..control.registry import CONTROLLERS, build_controllers
 from ..errors import AnalysisError, ConfigError, MissingChannelError
 from ..estimation.config import AnalysisConfig, load_analysis_config
+from ..estimation.fdi import FdiResult
+from ..estimation.verdict import Verdict
 from ..frame import Frame
 from ..sim.closed_loop import SimResult, simulate
 from ..sim.faults import Fault
@@ -53,6 +55,7 @@ from .compare import CompareConfig, Comparison, compare_frames
 DEFAULT_REPLAY_FILE = "replay.toml"
 CHOICES = ("normal", "bow_only", "stern_only", "as_recorded")
 HEALTH = ("healthy", "detected")
+WHAT_IF_SWITCH = ("supervisor", "detection")
 SCHEDULABLE = set(CONTROLLERS)  # logged modes a schedule can switch to ("other" is not one)
 
 
@@ -63,8 +66,14 @@ class ReplaySettings:
     reference_grid_s: float = 0.1
     seed: int = 0
     max_duration_s: float = 7200.0
+    # what-if: when the simulated vehicle switches to the one-thruster controller. "supervisor":
+    # at the detection + [detector] identify_window_s, as the in-loop Reconfigurer does (it waits
+    # for its identification window); "detection": at the detection instant
+    what_if_switch: str = "supervisor"
 
     def __post_init__(self):
+        if self.what_if_switch not in WHAT_IF_SWITCH:
+            raise ValueError(f"what_if_switch must be one of {list(WHAT_IF_SWITCH)}, is {self.what_if_switch!r}")
         if self.health not in HEALTH:
             raise ValueError(f"health must be one of {list(HEALTH)}, is {self.health!r}")
         if not 0 < self.control_dt_s <= 0.1:
@@ -76,9 +85,23 @@ class ReplaySettings:
 
 
 @dataclass(frozen=True)
+class FitSettings:
+    """When a replay is said not to describe the log (``[fit]`` of replay.toml): both loops track
+    the same reference, so tracking RMSE stays small even with a wrong model; the thrust the
+    simulated controller needed against what the recorded one commanded shows the mismatch."""
+
+    max_residual_rms_n: float = 2.0  # RMS(recorded − simulated command) [N]
+    max_residual_mean_n: float = 1.0  # |mean(recorded − simulated command)| [N]: a constant load the model lacks
+
+    def __post_init__(self):
+        config.require_positive(self, ["max_residual_rms_n", "max_residual_mean_n"])
+
+
+@dataclass(frozen=True)
 class ReplayConfig:
     replay: ReplaySettings = field(default_factory=ReplaySettings)
     compare: CompareConfig = field(default_factory=CompareConfig)
+    fit: FitSettings = field(default_factory=FitSettings)
     source: str = ""
 
 
@@ -103,6 +126,7 @@ class ReplayInputs:
     detections: list[dict]  # the detector's events on the log (recorded time axis)
     notes: list[str]
     detector_ran: bool = False
+    verdict: Verdict | None = None  # the FDI stage's verdict on the log (health "detected")
 
 
 def _source(frame: Frame) -> str:
@@ -129,7 +153,8 @@ def _fault_from_event(ev, t0: float, notes: list[str]) -> Fault | None:
 
 
 def replay_mission(frame: Frame, vehicle: VehicleParams, rcfg: ReplayConfig | None = None,
-                   analysis: AnalysisConfig | None = None, progress=None) -> ReplayInputs:
+                   analysis: AnalysisConfig | None = None, progress=None,
+                   fdi: FdiResult | None = None) -> ReplayInputs:
     """The simulation a recorded log asks for (see the module doc)."""
     rcfg = rcfg or load_replay_config()
     st = rcfg.replay
@@ -175,19 +200,23 @@ def replay_mission(frame: Frame, vehicle: VehicleParams, rcfg: ReplayConfig | No
     faults: list[Fault] = []
     detections: list[dict] = []
     ran = False
+    verdict: Verdict | None = None
     if st.health == "detected":
-        from ..estimation.fdi import run_fdi
+        if fdi is None:
+            from ..estimation.fdi import run_fdi
 
-        analysis = analysis or load_analysis_config()
-        try:
-            events = run_fdi(frame, vehicle, analysis, progress=progress).detection.events
-            ran = True
-        except MissingChannelError as exc:
-            events = []
-            notes.append(f"thruster health: the detector cannot run on this log ({exc}); "
-                         "healthy thrusters assumed")
+            try:
+                fdi = run_fdi(frame, vehicle, analysis or load_analysis_config(), progress=progress)
+            except MissingChannelError as exc:
+                notes.append(f"thruster health: the detector cannot run on this log ({exc}); "
+                             "healthy thrusters assumed")
+        if fdi is not None:
+            ran, verdict = True, fdi.verdict
+            if verdict.untrusted_events:
+                notes.append(f"thruster health: the FDI verdict is {verdict.kind.replace('_', ' ')}, so its "
+                             f"{len(verdict.untrusted_events)} event(s) are not trusted: healthy thrusters assumed")
         seen = set()
-        for ev in events:
+        for ev in (fdi.detection.events if fdi is not None and not verdict.untrusted_events else []):
             detections.append(ev.to_dict())
             if ev.thruster in seen:
                 notes.append(f"second {ev.thruster} event at {ev.detected_s:.1f} s: "
@@ -228,7 +257,7 @@ def replay_mission(frame: Frame, vehicle: VehicleParams, rcfg: ReplayConfig | No
         description=f"replay of {src} from t = {t0:.3f} s (depth sensor x = {vd.depth_x_m:g} m)",
     )
     fault_d = [{**config.to_dict(f), "onset_s": f.onset_s + t0} for f in faults]
-    return ReplayInputs(mission, t0, start_mode, changes, fault_d, detections, notes, ran)
+    return ReplayInputs(mission, t0, start_mode, changes, fault_d, detections, notes, ran, verdict)
 
 
 def shift_frame(frame: Frame, dt_s: float, source: str = "") -> Frame:
@@ -242,6 +271,77 @@ def shift_frame(frame: Frame, dt_s: float, source: str = "") -> Frame:
                    meta=replace(frame.meta, source_format="simulation (replay)", source_path=source))
 
 
+@dataclass(frozen=True)
+class ThrustResidual:
+    """Recorded − simulated command of one thruster over the replay, at the recorded samples."""
+
+    thruster: str
+    n: int
+    mean_n: float  # [N]: a constant load the model lacks (buoyancy, trim) shows here
+    rms_n: float  # [N]
+    recorded_rms_n: float  # RMS of the recorded command [N], the scale of rms_n
+
+    def to_dict(self) -> dict:
+        return {"thruster": self.thruster, "n": self.n, "mean_n": self.mean_n, "rms_n": self.rms_n,
+                "recorded_rms_n": self.recorded_rms_n}
+
+
+@dataclass(frozen=True)
+class ReplayFit:
+    """Does the replay describe the log: ``fits``, ``does_not_fit`` or ``unknown`` (and why)."""
+
+    verdict: str
+    reasons: tuple[str, ...]
+    residuals: tuple[ThrustResidual, ...]
+
+    def to_dict(self) -> dict:
+        return {"verdict": self.verdict, "reasons": list(self.reasons),
+                "thrust_residuals": [r.to_dict() for r in self.residuals]}
+
+
+def thrust_residuals(recorded: Frame, simulated: Frame, thrusters: tuple[str, ...] = ("stern", "bow")
+                     ) -> tuple[ThrustResidual, ...]:
+    """Per vertical thruster: mean and RMS of recorded − simulated command (simulated
+    interpolated to the recorded sample times inside the simulated span)."""
+    out = []
+    lo, hi = float(simulated.t[0]), float(simulated.t[-1])
+    for th in thrusters:
+        col = f"thrust_{th}_n"
+        tr, xr = recorded.series(col)
+        ts, xs = simulated.series(col)
+        inside = (tr >= lo) & (tr <= hi)
+        if not inside.any() or ts.size == 0:
+            continue
+        r = xr[inside] - np.interp(tr[inside], ts, xs)
+        out.append(ThrustResidual(th, int(r.size), float(np.mean(r)), float(np.sqrt(np.mean(r * r))),
+                                  float(np.sqrt(np.mean(xr[inside] ** 2)))))
+    return tuple(out)
+
+
+def judge_fit(recorded: Frame, residuals: tuple[ThrustResidual, ...], verdict: Verdict | None,
+              cfg: FitSettings) -> ReplayFit:
+    """The replay's model-fit verdict (:class:`FitSettings`); the FDI stage's model mismatch wins."""
+    reasons = []
+    if verdict is not None and verdict.model_mismatch:
+        reasons.append(f"the FDI stage's verdict on this log is MODEL MISMATCH ({'; '.join(verdict.reasons)})")
+    missing = [th for th in ("stern", "bow") if not recorded.has(f"thrust_{th}_n")]
+    if missing:
+        present = sorted(c for c in recorded.columns_present() if c.startswith("thrust_") and c.endswith("_n"))
+        reasons.append(f"the log records no command for the vehicle file's {' and '.join(missing)} thruster(s) "
+                       f"(it has {', '.join(present) or 'no thrust columns'}): the simulated commands cannot be "
+                       "checked against it, and depth/pitch RMSE only say that both loops follow the same "
+                       "reference")
+        return ReplayFit("does_not_fit" if verdict is not None and verdict.model_mismatch else "unknown",
+                         tuple(reasons), residuals)
+    for r in residuals:
+        if r.rms_n > cfg.max_residual_rms_n:
+            reasons.append(f"{r.thruster} command residual RMS {r.rms_n:.2f} N (limit {cfg.max_residual_rms_n:g} N)")
+        if abs(r.mean_n) > cfg.max_residual_mean_n:
+            reasons.append(f"{r.thruster} command residual mean {r.mean_n:+.2f} N "
+                           f"(limit ±{cfg.max_residual_mean_n:g} N): a steady load the vehicle model lacks")
+    return ReplayFit("does_not_fit" if reasons else "fits", tuple(reasons), residuals)
+
+
 @dataclass
 class ReplayRun:
     label: str  # e.g. "as_recorded", "what-if: reconfigure at 63.2 s"
@@ -250,11 +350,13 @@ class ReplayRun:
     simulated: Frame  # on the recorded time axis
     comparison: Comparison
     result: SimResult
+    residuals: tuple[ThrustResidual, ...] = ()
 
     def to_dict(self) -> dict:
         return {"label": self.label, "controller": self.controller,
                 "schedule": [{"t_s": t, "mode": m} for t, m in self.schedule],
-                "comparison": self.comparison.to_dict()}
+                "comparison": self.comparison.to_dict(),
+                "thrust_residuals": [r.to_dict() for r in self.residuals]}
 
 
 @dataclass
@@ -263,6 +365,8 @@ class ReplayResult:
     inputs: ReplayInputs
     run: ReplayRun
     what_if: ReplayRun | None = None
+    fit: ReplayFit = field(default_factory=lambda: ReplayFit("unknown", (), ()))
+    what_if_refused: str = ""  # why no what-if run was made although one was asked for
 
     def to_dict(self) -> dict:
         i = self.inputs
@@ -270,18 +374,38 @@ class ReplayResult:
                 "start_mode": i.start_mode,
                 "logged_mode_changes": [{"t_s": t, "mode": m} for t, m in i.mode_changes],
                 "injected_faults": i.faults, "detections": i.detections, "notes": i.notes,
+                "fdi_verdict": i.verdict.text if i.verdict is not None else None,
+                "model_fit": self.fit.to_dict(), "what_if_refused": self.what_if_refused or None,
                 "run": self.run.to_dict(), "what_if": self.what_if.to_dict() if self.what_if else None}
+
+    def fit_lines(self) -> list[str]:
+        """The model-fit verdict and the thrust residuals, as the summary and the report print them."""
+        words = {"fits": "the model describes the recorded commands",
+                 "does_not_fit": "the vehicle model does NOT describe this log: the tracking errors below are "
+                                 "not evidence that the replay is right",
+                 "unknown": "cannot be checked against the recorded commands"}[self.fit.verdict]
+        lines = [f"model fit: {self.fit.verdict.replace('_', ' ').upper()}: {words}"]
+        lines += [f"  reason: {r}" for r in self.fit.reasons]
+        for r in self.fit.residuals:
+            lines.append(f"  thrust residual (recorded − simulated, {self.run.label}) {r.thruster}: mean "
+                         f"{r.mean_n:+.2f} N, RMS {r.rms_n:.2f} N (recorded command RMS {r.recorded_rms_n:.2f} N)")
+        if self.what_if_refused:
+            lines.append(f"what-if refused: {self.what_if_refused}")
+        return lines
 
     def summary(self) -> str:
         i = self.inputs
         lines = [f"replay of {self.source}: t = {i.t0_s:.1f} s + {i.mission.duration_s:.1f} s, "
                  f"start mode {i.start_mode}"]
+        if i.verdict is not None:
+            lines.append(f"  FDI verdict: {i.verdict.text}")
         for f in i.faults:
             lines.append(f"  plant fault: {f['thruster']} {f['kind']} from t = {f['onset_s']:.1f} s"
                          + (f" (γ = {f['gamma']:.2f})" if f.get("gamma") is not None else ""))
         if not i.faults:
             lines.append("  plant: healthy thrusters")
         lines += [f"  note: {n}" for n in i.notes]
+        lines += self.fit_lines()
         for run in (self.run, self.what_if):
             if run is None:
                 continue
@@ -308,32 +432,45 @@ def _run(label: str, controller: str, inputs: ReplayInputs, frame: Frame, vehicl
     res = simulate(m, vehicle, controller=ctrls[start], supervisor=sup)
     sim = shift_frame(res.frame, t0, source=f"{_source(frame)} [{label}]")
     cmp_ = compare_frames(frame, sim, rcfg.compare)
-    return ReplayRun(label, controller, [(t0, start)] + list(schedule), sim, cmp_, res)
+    return ReplayRun(label, controller, [(t0, start)] + list(schedule), sim, cmp_, res, thrust_residuals(frame, sim))
+
+
+def switch_time(detected_s: float, rcfg: ReplayConfig, analysis: AnalysisConfig) -> float:
+    """When a simulated supervisor switches controller after a detection (``what_if_switch``)."""
+    if rcfg.replay.what_if_switch == "supervisor":
+        return detected_s + analysis.detector.identify_window_s
+    return detected_s
 
 
 def replay(frame: Frame, vehicle: VehicleParams, controller: str = "as_recorded", *, what_if: bool = False,
            rcfg: ReplayConfig | None = None, analysis: AnalysisConfig | None = None,
            degraded: DegradedConfig | None = None, normal: NormalGains | None = None,
-           progress=None) -> ReplayResult:
-    """Simulate ``frame``'s dive with ``controller`` (one of :data:`CHOICES`) and compare."""
+           progress=None, fdi: FdiResult | None = None) -> ReplayResult:
+    """Simulate ``frame``'s dive with ``controller`` (one of :data:`CHOICES`) and compare.
+
+    ``fdi``: the FDI stage's result on this frame, when the caller already has it (else it is run).
+    The what-if run is refused (``what_if_refused``) when the FDI verdict does not trust its events
+    (model mismatch) or found none."""
     if controller not in CHOICES:
         raise ConfigError(f"controller must be one of {list(CHOICES)}, got {controller!r}")
     rcfg = rcfg or load_replay_config()
+    analysis = analysis or load_analysis_config()
     if what_if and rcfg.replay.health != "detected":
         rcfg = replace(rcfg, replay=replace(rcfg.replay, health="detected"))
     mdl = VerticalModel.from_params(vehicle)
     degraded = degraded if degraded is not None else load_degraded_config(model=mdl)
     normal = normal if normal is not None else load_gains()
-    inputs = replay_mission(frame, vehicle, rcfg, analysis, progress=progress)
+    inputs = replay_mission(frame, vehicle, rcfg, analysis, progress=progress, fdi=fdi)
     ctrls = build_controllers(mdl, degraded, normal)
     src = _source(frame)
+    when = "the supervisor's switch" if rcfg.replay.what_if_switch == "supervisor" else "the detection"
 
     if controller == "as_recorded":
         schedule = list(inputs.mode_changes)
         if not len(frame.series("mode")[0]) and inputs.detections:
             ev = inputs.detections[0]
-            schedule = [(float(ev["detected_s"]), MODE_FOR_FAULTY[ev["thruster"]])]
-            inputs.notes.append("no mode column: as_recorded switches at the detected fault")
+            schedule = [(switch_time(float(ev["detected_s"]), rcfg, analysis), MODE_FOR_FAULTY[ev["thruster"]])]
+            inputs.notes.append(f"no mode column: as_recorded switches at {when} after the detected fault")
         run = _run("as_recorded", "as_recorded", inputs, frame, vehicle, ctrls, schedule, inputs.start_mode,
                    rcfg, raise_surge=False)
     else:
@@ -343,19 +480,30 @@ def replay(frame: Frame, vehicle: VehicleParams, controller: str = "as_recorded"
         run = _run(controller, controller, inputs, frame, vehicle, ctrls, [], controller, rcfg,
                    raise_surge=False, mission=m)
 
-    wi = None
+    wi, refused = None, ""
     if what_if:
-        if not inputs.detections:
-            why = ("the detector found no fault in this log" if inputs.detector_ran
-                   else "the detector could not run on this log")
-            inputs.notes.append(f"what-if: {why}: nothing to reconfigure")
+        v = inputs.verdict
+        if v is not None and v.untrusted_events:
+            refused = (f"the FDI verdict on this log is {v.kind.replace('_', ' ').upper()}: its "
+                       f"{len(v.untrusted_events)} event(s) are not trusted, so there is no fault to reconfigure "
+                       "for")
+        elif not inputs.detections:
+            refused = ("the detector found no fault in this log" if inputs.detector_ran
+                       else "the detector could not run on this log") + ": nothing to reconfigure"
         else:
             ev = inputs.detections[0]
             t_det, mode = float(ev["detected_s"]), MODE_FOR_FAULTY[ev["thruster"]]
+            t_sw = switch_time(t_det, rcfg, analysis)
             ctrls2 = build_controllers(mdl, degraded, normal)
-            wi = _run(f"what-if: reconfigure to {mode} at the detected {t_det:.1f} s", mode, inputs, frame,
-                      vehicle, ctrls2, [(t_det, mode)], inputs.start_mode, rcfg, raise_surge=True)
-    return ReplayResult(src, inputs, run, wi)
+            label = (f"what-if: reconfigure to {mode} at {t_sw:.1f} s (detected {t_det:.1f} s + identification "
+                     f"window {t_sw - t_det:g} s)" if t_sw > t_det else
+                     f"what-if: reconfigure to {mode} at the detected {t_det:.1f} s")
+            wi = _run(label, mode, inputs, frame, vehicle, ctrls2, [(t_sw, mode)], inputs.start_mode, rcfg,
+                      raise_surge=True)
+        if refused:
+            inputs.notes.append(f"what-if: {refused}")
+    fit = judge_fit(frame, run.residuals, inputs.verdict, rcfg.fit)
+    return ReplayResult(src, inputs, run, wi, fit, refused)
 
 
 def frames_to_write(result: ReplayResult) -> dict[str, Frame]:
@@ -367,4 +515,5 @@ def frames_to_write(result: ReplayResult) -> dict[str, Frame]:
 
 
 __all__ = ["CHOICES", "ReplayConfig", "ReplayInputs", "ReplayMission", "ReplayResult", "ReplayRun",
-           "load_replay_config", "replay", "replay_mission", "shift_frame", "frames_to_write"]
+           "load_replay_config", "replay", "replay_mission", "shift_frame", "frames_to_write", "thrust_residuals",
+           "judge_fit", "switch_time", "ReplayFit", "ThrustResidual", "FitSettings"]

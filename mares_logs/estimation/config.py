@@ -110,6 +110,12 @@ class DetectorConfig:
     # N-thruster stage (fdi_n): median |γ| of the thrusters not named by an event, over its evidence,
     # above this says no single fault explains the data: model mismatch (measured: README's table)
     max_healthy_gamma: float = field(default=0.5, metadata={config.OMIT_DEFAULT: True})
+    # the verdict (estimation.verdict): below this share of the log judged, no fault is claimed
+    # (UNDECIDABLE); was report.toml's, so that fdi and the report give the same verdict
+    min_decidable_fraction: float = field(default=0.5, metadata={config.OMIT_DEFAULT: True})
+    # filter consistency: batch length [s] of the batch-means autocorrelation time of the NIS
+    # (estimation.measures.autocorrelation_time); the χ² bounds use Σ dof / τ degrees of freedom
+    nis_batch_s: float = field(default=20.0, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         if self.mode not in MODES:
@@ -126,7 +132,9 @@ class DetectorConfig:
             raise ValueError(f"saturation must be one of {list(SATURATION_RULES)}, is {self.saturation!r}")
         require_positive(self, ["saturation_fraction", "max_pitch_rad", "max_nis_ratio", "wave_band_low_hz",
                          "wave_window_s", "wave_innovation_rms"])
-        require_non_negative(self, ["wave_depth_m", "surface_settle_s", "wave_hold_s"])
+        require_non_negative(self, ["wave_depth_m", "surface_settle_s", "wave_hold_s", "nis_batch_s"])
+        if not 0 <= self.min_decidable_fraction <= 1:
+            raise ValueError(f"min_decidable_fraction must be in [0, 1], is {self.min_decidable_fraction}")
         if not self.wave_band_high_hz > self.wave_band_low_hz:
             raise ValueError(f"wave_band_high_hz must be > wave_band_low_hz, is {self.wave_band_high_hz}")
 

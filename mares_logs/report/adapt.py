@@ -1,34 +1,37 @@
-"""The one place that knows the field names of the estimation stage's results.
+"""The one place that knows the field names of the earlier stages' results.
 
-The report draws from small, plain views (:class:`GammaView`, :class:`DetectionView`)
-so the renderer does not depend on how the estimation stage lays out its arrays. This
-module only *reads* the trace and the detection result: it selects columns, takes
-square roots of variances for display bands, and never runs or re-runs analysis.
+The report draws from small, plain views (:class:`GammaView`, :class:`DetectionView`, ...)
+so the renderer does not depend on how each stage lays out its arrays. This module only
+*reads* the typed results: it selects columns, takes square roots of variances for display
+bands, and never runs or re-runs analysis. The verdict is not here: it is the estimation
+stage's :class:`~mares_logs.estimation.verdict.Verdict`, rendered as it is.
 
-Trace layout read (``mares_logs.estimation.trace.Trace``): ``t`` (N,), ``state_names``
-and ``x`` (N, n) with states ``gamma_stern``/``gamma_bow``, ``p_gamma`` (N, 2, 2) the γ
-block of P, ``meas_names``/``innovation``/``innovation_var`` (N, m) with NaN where a
-measurement was absent, ``nis``/``nis_dof`` (N,), ``f_stern_cmd_n``/``f_bow_cmd_n``.
-
-Detection layout read (``mares_logs.estimation.detector.DetectionResult``): ``t``,
-``delta``, ``statistic``/``decision_threshold`` (δ or the integral I), ``events``
-(``FaultEvent``), ``undecidable`` (``Undecidable``), ``config`` (``DetectorConfig``).
-
-Whole-stage result read (``mares_logs.estimation.fdi.FdiResult``): ``model_fit``
-(``NisSummary``: ``ratio``, ``lower``, ``upper``, ``updates``, ``probability``),
-``model_fit_scope``, ``model_mismatch`` with its two reasons ``nis_mismatch`` (filter
-inconsistent before any event) and ``implausible_events`` (events whose faulty thruster
-must push harder than modelled), ``config.detector.max_nis_ratio``/``min_fault_gamma``;
-its one-line verdict from ``mares_logs.estimation.fdi.verdict``. The mismatch decision is
-the stage's own; it is copied here, never re-derived.
+Read: the paper stage's :class:`~mares_logs.estimation.trace.Trace` (``t``, ``state_names``/``x``
+with ``gamma_stern``/``gamma_bow``, ``p_gamma`` (N, 2, 2), ``meas_names``/``innovation``/
+``innovation_var``, ``nis``/``nis_dof``) and
+:class:`~mares_logs.estimation.detector.DetectionResult` (``t``, ``delta``, ``statistic``/
+``decision_threshold``, ``events``, ``undecidable``, ``decidable``, ``config``); the N-thruster
+stage's :class:`~mares_logs.estimation.ekf_n.TraceN` (``gamma`` (N, M), ``p_gamma``, ``thrusters``)
+and :class:`~mares_logs.estimation.detector_n.DetectionN`; the replay stage's
+:class:`~mares_logs.analysis.replay.ReplayResult`; the diagnosis stage's
+:class:`~mares_logs.analysis.diagnose.Diagnosis`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ..analysis.diagnose import Diagnosis
+    from ..analysis.replay import ReplayResult, ReplayRun
+    from ..estimation.detector import DetectionResult
+    from ..estimation.ekf_n import TraceN
+    from ..estimation.fdi_n import FdiResultN
+    from ..estimation.trace import Trace
+    from ..frame import Frame
 
 Z95 = 1.959963984540054  # two-sided 95 % normal quantile, for display bands
 
@@ -49,27 +52,12 @@ class InnovationView:
 
 
 @dataclass
-class EventView:
-    thruster: str
-    onset_s: float
-    detected_s: float
-    peak_delta: float
-    gamma: float
-    gamma_ci: tuple[float, float]  # 95 % interval of γ at identified_s
-    peak_s: float = float("nan")
-    end_s: float = float("nan")
-    gamma_other: float = float("nan")  # γ of the other vertical thruster at identified_s
-    confidence: float = float("nan")  # the detector's Φ(|γ_s − γ_b| / σ_Δγ) at identified_s
-    identified_s: float = float("nan")  # the estimate the thruster was identified from (γ are there)
-
-
-@dataclass
 class DetectionView:
     t: np.ndarray
     delta: np.ndarray
     threshold: float
-    events: list[EventView] = field(default_factory=list)
-    undecidable: list[tuple[float, float, str]] = field(default_factory=list)  # (t0, t1, why)
+    detections: list[tuple[float, str]] = field(default_factory=list)  # (detected_s, thruster) of the events
+    undecidable: list[tuple[float, float, str]] = field(default_factory=list)  # (t0, t1, why), merged
     integral: np.ndarray | None = None  # integrated-mode statistic, when the detector has one
     integral_threshold: float | None = None
     mode: str = ""
@@ -80,7 +68,22 @@ class DetectionView:
 THRUSTERS = ("stern", "bow")
 
 
-def gamma_view(trace: Any) -> GammaView:
+def merge_stretches(stretches: list[tuple[float, float, str]]) -> list[tuple[float, float, str]]:
+    """Overlapping or touching stretches as one (their reasons joined), so shaded bands do not
+    stack into darker grey where two rules overlap."""
+    out: list[tuple[float, float, list[str]]] = []
+    for a, b, why in sorted(stretches):
+        if out and a <= out[-1][1]:
+            lo, hi, whys = out[-1]
+            if why not in whys:
+                whys.append(why)
+            out[-1] = (lo, max(hi, b), whys)
+        else:
+            out.append((a, b, [why]))
+    return [(a, b, "; ".join(w)) for a, b, w in out]
+
+
+def gamma_view(trace: Trace) -> GammaView:
     t = np.asarray(trace.t, dtype=float)
     names = list(trace.state_names)
     x = np.asarray(trace.x, dtype=float)
@@ -92,7 +95,16 @@ def gamma_view(trace: Any) -> GammaView:
     return GammaView(t=t, gamma=gamma, sd=sd)
 
 
-def innovation_view(trace: Any) -> InnovationView:
+def gamma_view_n(trace: TraceN) -> GammaView:
+    """γ per monitored thruster of the N-thruster stage, with its posterior σ."""
+    t = np.asarray(trace.t, dtype=float)
+    pg = np.asarray(trace.p_gamma, dtype=float)
+    gamma = {n: np.asarray(trace.gamma[:, j], dtype=float) for j, n in enumerate(trace.thrusters)}
+    sd = {n: np.sqrt(np.clip(pg[:, j, j], 0.0, None)) for j, n in enumerate(trace.thrusters)}
+    return GammaView(t=t, gamma=gamma, sd=sd)
+
+
+def innovation_view(trace: Trace | TraceN) -> InnovationView:
     t = np.asarray(trace.t, dtype=float)
     inn = np.asarray(trace.innovation, dtype=float)
     var = np.asarray(trace.innovation_var, dtype=float)
@@ -106,80 +118,37 @@ def innovation_view(trace: Any) -> InnovationView:
                           nis_dof=np.asarray(trace.nis_dof, dtype=float))
 
 
-def _event_view(ev: Any) -> EventView:
-    """From ``mares_logs.estimation.FaultEvent``: γ and interval of the identified thruster."""
-    th = str(ev.thruster)
-    ci = getattr(ev, f"gamma_{th}_ci95")
-    return EventView(thruster=th, onset_s=float(ev.onset_s), detected_s=float(ev.detected_s),
-                     peak_delta=float(ev.peak_delta), peak_s=float(ev.peak_s), end_s=float(ev.end_s),
-                     gamma=float(getattr(ev, f"gamma_{th}")), gamma_ci=(float(ci[0]), float(ci[1])),
-                     gamma_other=float(getattr(ev, f"gamma_{_other(th)}")),
-                     confidence=float(ev.confidence),
-                     identified_s=float(getattr(ev, "identified_s", ev.peak_s)))
-
-
-def _other(th: str) -> str:
-    return "bow" if th == "stern" else "stern"
-
-
-def detection_view(det: Any) -> DetectionView:
-    """From ``mares_logs.estimation.DetectionResult``."""
+def detection_view(det: DetectionResult) -> DetectionView:
+    """From the paper stage's ``DetectionResult``."""
     cfg = det.config
     integrated = cfg.mode == "integrated"
     return DetectionView(
         t=np.asarray(det.t, dtype=float),
         delta=np.asarray(det.delta, dtype=float),
         threshold=float(cfg.delta_threshold),
-        events=[_event_view(e) for e in det.events],
-        undecidable=[(float(u.start_s), float(u.end_s), str(u.reason)) for u in det.undecidable],
+        detections=[(float(e.detected_s), e.thruster) for e in det.events],
+        undecidable=merge_stretches([(float(u.start_s), float(u.end_s), u.reason) for u in det.undecidable]),
         integral=np.asarray(det.statistic, dtype=float) if integrated else None,
         integral_threshold=float(det.decision_threshold) if integrated else None,
-        mode=str(cfg.mode),
+        mode=cfg.mode,
         undecidable_fraction=float(det.undecidable_fraction()),
         decidable=np.asarray(det.decidable, dtype=bool),
     )
 
 
-@dataclass
-class ModelFitView:
-    """Whether the vehicle model fits this log at all: the FDI stage's model-mismatch check."""
-
-    mismatch: bool  # FdiResult.model_mismatch: γ and δ are not evidence of a fault
-    nis_mismatch: bool  # reason 1: the filter is inconsistent before any event (ratio > limit)
-    ratio: float  # mean NIS/dof over the checked stretch (1 for a consistent filter)
-    lower: float  # the χ² bounds of that ratio for a consistent filter
-    upper: float
-    probability: float  # of those bounds
-    limit: float  # the detector's max_nis_ratio: above it, model mismatch
-    scope: str  # "before the first event" or "over the log"
-    updates: int
-    # reason 2: events whose faulty thruster would have to push harder than the vehicle file
-    # allows (whole 95 % interval of its γ below min_fault_gamma): thruster, gamma, gamma_ci95
-    implausible_events: list[dict[str, Any]] = field(default_factory=list)
-    min_fault_gamma: float = float("nan")
-    stage_verdict: str = ""  # the stage's own one-line verdict (``mares_logs.estimation.fdi.verdict``)
-
-    def to_dict(self) -> dict[str, Any]:
-        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
-                for k, v in self.__dict__.items()}
-
-
-def model_fit_view(fdi: Any) -> ModelFitView:
-    """From ``mares_logs.estimation.fdi.FdiResult``."""
-    from ..estimation.fdi import verdict as stage_verdict
-
-    fit = fdi.model_fit
-    implausible = []
-    for e in fdi.implausible_events:
-        v = _event_view(e)
-        implausible.append({"thruster": v.thruster, "gamma": v.gamma, "gamma_ci95": list(v.gamma_ci)})
-    return ModelFitView(mismatch=bool(fdi.model_mismatch), nis_mismatch=bool(fdi.nis_mismatch),
-                        ratio=float(fit.ratio), lower=float(fit.lower), upper=float(fit.upper),
-                        probability=float(fit.probability), limit=float(fdi.config.detector.max_nis_ratio),
-                        scope=str(fdi.model_fit_scope), updates=int(fit.updates),
-                        implausible_events=implausible,
-                        min_fault_gamma=float(fdi.config.detector.min_fault_gamma),
-                        stage_verdict=str(stage_verdict(fdi)))
+def detection_view_n(res: FdiResultN) -> DetectionView:
+    """From the N-thruster stage's result: δ = max_i δ_i, its decision statistic, the verdict's stretches."""
+    det, cfg = res.detection, res.config.detector
+    integrated = cfg.mode == "integrated"
+    return DetectionView(
+        t=np.asarray(res.trace.t, dtype=float), delta=np.asarray(det.delta, dtype=float),
+        threshold=float(cfg.delta_threshold),
+        detections=[(float(e.detected_s), e.thruster) for e in det.events],
+        undecidable=merge_stretches([(u.start_s, u.end_s, u.reason) for u in res.verdict.undecidable]),
+        integral=np.asarray(det.statistic, dtype=float) if integrated else None,
+        integral_threshold=float(cfg.integral_threshold_s) if integrated else None,
+        mode=cfg.mode, undecidable_fraction=float(det.undecidable_fraction()),
+        decidable=np.asarray(det.decidable, dtype=bool))
 
 
 # -- later stages: simulated vs recorded (issue 6), model-error diagnosis (issue 8) --------
@@ -187,8 +156,8 @@ def model_fit_view(fdi: Any) -> ModelFitView:
 @dataclass
 class RunView:
     label: str
-    simulated: Any  # Frame on the recorded time axis
-    metrics: list[dict[str, Any]]  # one row per signal, whole log
+    simulated: Frame  # on the recorded time axis
+    metrics: list[dict[str, object]]  # one row per signal, whole log
     schedule: list[tuple[float, str]] = field(default_factory=list)
 
 
@@ -196,73 +165,34 @@ class RunView:
 class ComparisonView:
     runs: list[RunView]
     notes: list[str] = field(default_factory=list)
-    text: str = ""  # the stage's own plain-text summary, when it has one
+    text: str = ""  # the stage's own plain-text summary
+    fit: list[str] = field(default_factory=list)  # the replay's model-fit lines (thrust residuals)
 
 
-def _metric_rows(comparison: Any) -> list[dict[str, Any]]:
-    whole = getattr(comparison, "whole", None)
-    if isinstance(whole, dict):
-        return [m.to_dict() if hasattr(m, "to_dict") else dict(m) for m in whole.values()]
-    if isinstance(comparison, dict):
-        return [{"signal": k, "value": v} for k, v in comparison.items()]
-    return []
+def _run_view(run: ReplayRun) -> RunView:
+    return RunView(label=run.label, simulated=run.simulated,
+                   metrics=[m.to_dict() for m in run.comparison.whole.values()],
+                   schedule=[(float(t), str(m)) for t, m in run.schedule])
 
 
-def _run_view(run: Any, label: str = "simulated") -> RunView | None:
-    from ..frame import Frame
-
-    sim = getattr(run, "simulated", None)
-    if not isinstance(sim, Frame):
-        sim = getattr(run, "frame", None)
-    if not isinstance(sim, Frame):
-        return None
-    cmp_ = getattr(run, "comparison", None)
-    rows = _metric_rows(cmp_) if cmp_ is not None else _metric_rows(getattr(run, "metrics", None) or {})
-    sched = [(float(t), str(m)) for t, m in (getattr(run, "schedule", None) or [])]
-    return RunView(label=str(getattr(run, "label", label) or label), simulated=sim, metrics=rows,
-                   schedule=sched)
-
-
-def comparison_view(comp: Any) -> ComparisonView:
-    """From the replay stage's result (``ReplayResult``: ``run`` and optional ``what_if``, each a
-    ``ReplayRun`` with ``simulated`` and ``comparison``), one ``ReplayRun``, or any object with a
-    simulated ``Frame`` as ``simulated`` or ``frame`` (e.g. ``SimResult``) and ``metrics``."""
-    runs: list[RunView] = []
-    for name in ("run", "what_if"):
-        r = getattr(comp, name, None)
-        if r is not None and (v := _run_view(r, name)) is not None:
-            runs.append(v)
-    if not runs and (v := _run_view(comp)) is not None:
-        runs.append(v)
-    inputs = getattr(comp, "inputs", None)
-    notes = [str(n) for n in (getattr(inputs, "notes", None) or getattr(comp, "notes", None) or [])]
-    text = comp.summary() if callable(getattr(comp, "summary", None)) else ""
-    return ComparisonView(runs=runs, notes=notes, text=str(text))
+def comparison_view(comp: ReplayResult) -> ComparisonView:
+    """From the replay stage's ``ReplayResult`` (``run`` and optional ``what_if``)."""
+    runs = [_run_view(r) for r in (comp.run, comp.what_if) if r is not None]
+    return ComparisonView(runs=runs, notes=list(comp.inputs.notes), text=comp.summary(),
+                          fit=comp.fit_lines())
 
 
 @dataclass
 class DiagnosisView:
     status: str
     findings: list[str]
-    parameters: list[dict[str, Any]]  # label, value, ci95, nominal, unit, significant, status
+    parameters: list[dict[str, object]]  # label, value, ci95, nominal, unit, significant, status
     lines: list[str]  # the stage's own summary lines
     warnings: list[str]
 
 
-def diagnosis_view(diag: Any) -> DiagnosisView:
-    """From the diagnosis stage's ``Diagnosis`` (``findings``, ``parameters`` of estimates with
-    ``label``/``value``/``ci95``/``nominal``/``unit``/``significant``/``status``,
-    ``summary_lines()``, ``warnings``), or a plain dict with those keys."""
-    def get(key: str, default: Any = None) -> Any:
-        return diag.get(key, default) if isinstance(diag, dict) else getattr(diag, key, default)
-
-    params = []
-    for p in (get("parameters") or {}).values():
-        d = p.to_dict() if hasattr(p, "to_dict") else dict(p)
-        d.setdefault("label", getattr(p, "label", ""))
-        params.append(d)
-    lines = diag.summary_lines() if callable(getattr(diag, "summary_lines", None)) else []
-    return DiagnosisView(status=str(get("status", "") or ""),
-                         findings=[str(f) for f in (get("findings") or [])], parameters=params,
-                         lines=[str(x) for x in lines],
-                         warnings=[str(w) for w in (get("warnings") or [])])
+def diagnosis_view(diag: Diagnosis) -> DiagnosisView:
+    """From the diagnosis stage's ``Diagnosis``."""
+    return DiagnosisView(status=diag.status, findings=list(diag.findings),
+                         parameters=[p.to_dict() for p in diag.parameters.values()],
+                         lines=list(diag.summary_lines()), warnings=list(diag.warnings))

@@ -194,11 +194,8 @@ def _fmt(v: Any, fmt: str) -> tuple[str, str]:
 
 
 def _detail(s: dict[str, Any]) -> str:
-    """The headline without the status word the column already shows in bold."""
+    """The verdict's text (the same line fdi, the report and --json show), then why."""
     head = s.get("headline", "")
-    word = _STATUS_TEXT.get(s.get("status", ""), "")
-    if word and head.upper().startswith(word.upper() + ":"):
-        head = head[len(word) + 1:].strip()
     detail = s.get("detail", "")
     if detail:
         head += f" ({detail[:160]}{'…' if len(detail) > 160 else ''})"

@@ -25,29 +25,44 @@ import math
 from dataclasses import dataclass
 from html import escape
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from . import plots, sections, templates
-from .adapt import comparison_view, detection_view, diagnosis_view, gamma_view, innovation_view
+from .adapt import (
+    DetectionView,
+    comparison_view,
+    detection_view,
+    detection_view_n,
+    diagnosis_view,
+    gamma_view,
+    gamma_view_n,
+    innovation_view,
+)
 from .inputs import ReportInputs
-from .summary import Verdict, inputs_verdict, mission_summary
+from .summary import mission_summary, verdict_lines
+
+if TYPE_CHECKING:
+    from ..estimation.verdict import Verdict
 
 
 @dataclass
 class ReportSummary:
-    """What the fleet index needs from one written report."""
+    """What the fleet index and ``report --json`` need from one written report: the verdict, as
+    the estimation stage built it (``headline`` is its text)."""
 
     path: str
     name: str
     start_utc: str
     duration_s: float
-    status: str
-    headline: str
+    status: str  # the verdict's kind
+    headline: str  # the verdict's text
     faulty_thrusters: list[str]
     peak_delta: float
     threshold: float
-    detail: str = ""  # why, when the verdict is "not analysed", "undecidable" or "model mismatch"
-    model_fit: dict[str, Any] | None = None  # the FDI stage's model-fit check (ModelFitView.to_dict())
+    detail: str = ""  # the first sentence under the headline, for "not analysed", "undecidable", "model mismatch"
+    model_fit: dict[str, Any] | None = None  # the verdict's model-fit figures (ModelFit.to_dict())
+    config_hash: str = ""  # the fault-detection stage's configuration hash (as fdi prints it)
+    verdict: dict[str, Any] | None = None  # the whole verdict (Verdict.to_dict())
 
     @property
     def model_mismatch(self) -> bool:
@@ -62,38 +77,47 @@ def _vehicle_name(config: dict[str, Any]) -> str:
     return str(vehicle.get("name", "")) if isinstance(vehicle, dict) else ""
 
 
-def _timeseries_rows(inputs: ReportInputs, det, trusted: bool = True) -> list[plots.Row]:
+def _detection(inputs: ReportInputs) -> DetectionView | None:
+    if inputs.pair is not None:
+        return detection_view(inputs.pair.detection)
+    if inputs.any_layout is not None:
+        return detection_view_n(inputs.any_layout)
+    return None
+
+
+def _timeseries_rows(inputs: ReportInputs, det: DetectionView | None, trusted: bool = True) -> list[plots.Row]:
     """The main figure's rows, top to bottom; a row whose data is absent is left out."""
     frame = inputs.frame
     rows = [plots.depth_row(frame), plots.pitch_row(frame), plots.thrust_row(frame), plots.thrust_row_any(frame),
             plots.mode_row(frame)]
-    if getattr(inputs, "fdi_n", None) is not None:  # any thruster layout: γ per thruster, δ
-        rows += [plots.gamma_row_n(inputs.fdi_n), plots.delta_row_n(inputs.fdi_n)]
-    if inputs.trace is not None:
-        rows.append(plots.gamma_row(gamma_view(inputs.trace), det))
+    if inputs.pair is not None:
+        rows.append(plots.gamma_row(gamma_view(inputs.pair.trace), det))
+    elif inputs.any_layout is not None:  # any thruster layout: γ per thruster, δ = max δ_i
+        rows.append(plots.gamma_row(gamma_view_n(inputs.any_layout.trace), det, bands=False))
     if det is not None:
-        rows += [plots.delta_row(det, trusted), plots.statistic_row(det)]
-    if inputs.trace is not None:
-        iv = innovation_view(inputs.trace)
+        title = plots.DELTA_TITLE if inputs.pair is not None else plots.DELTA_TITLE_N
+        rows += [plots.delta_row(det, trusted, title), plots.statistic_row(det)]
+    if inputs.fdi is not None:
+        iv = innovation_view(inputs.fdi.trace)
         rows += [plots.innovation_row(iv), plots.nis_row(iv)]
     return [r for r in rows if r is not None]
 
 
-def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Verdict, dict[str, Any]]:
+def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Verdict, list[str], dict[str, Any]]:
     frame = inputs.frame
-    det = detection_view(inputs.detection) if inputs.detection is not None else None
-    v = inputs_verdict(inputs)
+    det = _detection(inputs)
+    v = inputs.verdict
+    lines = verdict_lines(v, inputs.warnings)
     summ = mission_summary(frame, inputs.ingest_report, vehicle_name=_vehicle_name(inputs.config),
                            log_path=inputs.provenance.log_path, gap_factor=inputs.settings.gap_factor)
     rows = _timeseries_rows(inputs, det, trusted=not v.model_mismatch)
     events: list[tuple[float, str]] = []
-    if det is not None:
-        for e in det.events:
-            if math.isfinite(e.onset_s):
-                why = " (not trusted)" if v.model_mismatch else ""
-                events.append((e.onset_s, f"{e.thruster} onset{why}"))
+    for e in v.events + v.untrusted_events:
+        if math.isfinite(e.onset_s):
+            why = " (not trusted)" if v.model_mismatch else ""
+            events.append((e.onset_s, f"{e.thruster} onset{why}"))
     t_range = (0.0, max(frame.duration_s, 1e-3))
-    body = [sections.verdict_box(v),
+    body = [sections.verdict_box(v, lines),
             "<div class='row'>", sections.mission_box(summ), sections.quality_box(summ), "</div>"]
     if rows:
         fig = plots.figure(rows, events=events, t_range=t_range,
@@ -139,8 +163,8 @@ def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Ve
     header = (f"<h1>Post-dive report: {escape(name)}</h1>"
               f"<span class='sub'>{escape(summ['vehicle'])} · {escape(start)}"
               f" · mares-logs {escape(inputs.provenance.tool_version)}</span>")
-    html = templates.page(f"{escape(name)}: {escape(v.headline)}", header, "".join(body), plotly_src=plotly_src)
-    return html, v, summ
+    html = templates.page(f"{escape(name)}: {escape(v.text)}", header, "".join(body), plotly_src=plotly_src)
+    return html, v, lines, summ
 
 
 def _built(inputs: ReportInputs, max_points: int | None, plotly_src: str | None = None):
@@ -173,13 +197,15 @@ def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | No
 
         inputs.provenance = replace(inputs.provenance,
                                     created_utc=_dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S"))
-    html, v, summ = _built(inputs, max_points, plotly_src)
+    html, v, lines, summ = _built(inputs, max_points, plotly_src)
     from ..outputs import write_text
 
     write_text(path, html, protect=[inputs.provenance.log_path, inputs.frame.meta.source_path, *protect],
                what="report")
     return ReportSummary(path=str(path), name=inputs.name, start_utc=summ["start_utc"],
-                         duration_s=summ["duration_s"], status=v.status, headline=v.headline,
-                         faulty_thrusters=v.faulty_thrusters, peak_delta=v.peak_delta, threshold=v.threshold,
-                         detail=v.lines[0] if v.status in ("not_analysed", "undecidable", "model_mismatch")
-                         and v.lines else "", model_fit=v.model_fit)
+                         duration_s=summ["duration_s"], status=v.kind, headline=v.text,
+                         faulty_thrusters=v.faulty_thrusters, peak_delta=v.peak_delta, threshold=v.delta_threshold,
+                         detail=lines[0] if v.kind in ("not_analysed", "undecidable", "model_mismatch")
+                         and lines else "", model_fit=v.model_fit.to_dict() if inputs.fdi is not None else None,
+                         config_hash=inputs.fdi.config_hash if inputs.fdi is not None else "",
+                         verdict=v.to_dict())

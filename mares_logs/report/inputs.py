@@ -12,11 +12,18 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Union
 
 from .. import __version__
 from ..frame import Frame
 from .settings import ReportSettings
+
+if TYPE_CHECKING:  # typed hand-offs; imported lazily so the CLI starts without the numeric stack
+    from ..analysis.diagnose import Diagnosis
+    from ..analysis.replay import ReplayResult
+    from ..estimation.fdi import FdiResult
+    from ..estimation.fdi_n import FdiResultN
+    from ..estimation.verdict import Verdict
 
 
 def file_sha256(path: str | Path, chunk_bytes: int = 1 << 20) -> str:
@@ -42,7 +49,7 @@ class RunProvenance:
     extra: dict[str, str] = field(default_factory=dict)
 
     @classmethod
-    def for_log(cls, path: str | Path, **kw: Any) -> RunProvenance:
+    def for_log(cls, path: str | Path, **kw: str) -> RunProvenance:
         path = Path(path)
         digest = file_sha256(path) if path.is_file() else ""
         return cls(log_path=str(path), log_sha256=digest, **kw)
@@ -60,52 +67,66 @@ class RunProvenance:
         return rows
 
 
+#: the result of either fault-detection stage (the paper's stern/bow pair, or any thruster layout)
+FdiStage = Union["FdiResult", "FdiResultN"]
+
+
 @dataclass
 class ReportInputs:
     """Everything one report shows.
 
     ``frame``: the ingested standard frame (required).
-    ``ingest_report``: the ingest stage's counts (decoder skips, mapping, gaps), as the
-    ingest stage hands them over (``IngestResult`` fields or ``describe_log`` dict).
-    ``trace`` / ``detection``: the estimation stage's EKF trace and detection result.
-    ``fdi``: the whole fault-detection stage's result (``FdiResult`` of
-    :func:`mares_logs.estimation.fdi.run_fdi`), which also says whether the filter fits this
-    log at all (model mismatch); when given, ``trace``/``detection`` default to its own.
-    ``analysis_skipped``: one line saying why there is no trace (e.g. missing channels).
-    ``comparison`` / ``diagnosis``: later stages' results; rendered when present.
+    ``ingest_report``: the ingest stage's counts (decoder skips, mapping, gaps): the frame's
+    ``meta.ingest_report`` plus the ingest's notes, format and preset.
+    ``fdi``: the fault-detection stage's result, :class:`~mares_logs.estimation.fdi.FdiResult`
+    (stern/bow pair) or :class:`~mares_logs.estimation.fdi_n.FdiResultN` (any thruster layout);
+    its :attr:`~mares_logs.estimation.verdict.Verdict` is the report's verdict, rendered, never
+    re-derived. ``analysis_skipped``: one line saying why there is none (e.g. missing channels).
+    ``comparison``: the replay stage's :class:`~mares_logs.analysis.replay.ReplayResult`;
+    ``diagnosis``: the diagnosis stage's :class:`~mares_logs.analysis.diagnose.Diagnosis`;
+    rendered when present, ``skipped`` says why not when they were asked for and could not run.
     ``config``: the effective configuration as a plain dict (analysis, vehicle, ...).
     ``settings``: how the report draws and words things (``report.toml``).
     """
 
     frame: Frame
-    ingest_report: dict[str, Any] = field(default_factory=dict)
-    trace: Any = None
-    detection: Any = None
-    fdi: Any = None
-    #: the N-thruster stage's result (``FdiResultN`` of :func:`mares_logs.estimation.fdi_n.run_fdi_n`)
-    #: for vehicles without the paper's stern/bow pair; its verdict is the report's
-    fdi_n: Any = None
+    ingest_report: dict[str, object] = field(default_factory=dict)
+    fdi: FdiStage | None = None
     analysis_skipped: str = ""
-    comparison: Any = None
-    diagnosis: Any = None
+    comparison: ReplayResult | None = None
+    diagnosis: Diagnosis | None = None
     skipped: dict[str, str] = field(default_factory=dict)  # "comparison"/"diagnosis" -> why not run
-    config: dict[str, Any] = field(default_factory=dict)
+    config: dict[str, object] = field(default_factory=dict)
     provenance: RunProvenance = field(default_factory=RunProvenance)
     title: str = ""
     settings: ReportSettings = field(default_factory=ReportSettings)
 
-    def __post_init__(self) -> None:
+    @property
+    def verdict(self) -> Verdict:
+        """The estimation stage's verdict, or "not analysed" with ``analysis_skipped``."""
+        from ..estimation.verdict import not_analysed
+
         if self.fdi is not None:
-            self.trace = self.fdi.trace if self.trace is None else self.trace
-            self.detection = self.fdi.detection if self.detection is None else self.detection
+            return self.fdi.verdict
+        return not_analysed(self.analysis_skipped or "no fault-detection result was given to the report")
 
     @property
-    def model_fit(self):
-        """The stage's model-fit check (:class:`~mares_logs.report.adapt.ModelFitView`), or None
-        when no FDI result was given."""
-        from .adapt import model_fit_view
+    def pair(self) -> FdiResult | None:
+        """The paper stage's result (stern/bow γ, its trace and detection), if that stage ran."""
+        from ..estimation.fdi import FdiResult
 
-        return model_fit_view(self.fdi) if self.fdi is not None else None
+        return self.fdi if isinstance(self.fdi, FdiResult) else None
+
+    @property
+    def any_layout(self) -> FdiResultN | None:
+        """The N-thruster stage's result, if that stage ran."""
+        from ..estimation.fdi_n import FdiResultN
+
+        return self.fdi if isinstance(self.fdi, FdiResultN) else None
+
+    @property
+    def warnings(self) -> list[str]:
+        return list(self.fdi.trace.warnings) if self.fdi is not None else []
 
     @property
     def name(self) -> str:

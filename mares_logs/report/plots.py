@@ -120,29 +120,38 @@ def mode_row(frame: Frame) -> Row | None:
 
 # -- rows from the estimation results -----------------------------------------------------
 
-def gamma_row(g: GammaView, det: DetectionView | None) -> Row:
+def gamma_row(g: GammaView, det: DetectionView | None, bands: bool = True) -> Row:
+    """γ per thruster (the pair's stern/bow, or every monitored thruster) with 95 % bands."""
     traces: list[dict[str, Any]] = []
-    for th in ("stern", "bow"):
-        y, s = g.gamma[th], g.sd[th]
-        traces += band(g.t, y - Z95 * s, y + Z95 * s, f"γ_{th[0]} 95 % band", COLORS[th], decimals=3)
-        traces.append(line(g.t, y, f"γ_{th[0]} ({th})", COLORS[th], width=1.8, decimals=4))
-    return Row("gamma", "Loss of effectiveness γ (0 healthy, 1 dead, > 1 reversed)", "γ [-]", traces,
-               1.3, shade=list(det.undecidable) if det else [],
+    for j, (th, y) in enumerate(g.gamma.items()):
+        color = COLORS.get(th, PALETTE[j % len(PALETTE)])
+        sym = th[0] if th in ("stern", "bow") else th
+        if bands:
+            s = g.sd[th]
+            traces += band(g.t, y - Z95 * s, y + Z95 * s, f"γ_{sym} 95 % band", color, decimals=3)
+        traces.append(line(g.t, y, f"γ_{sym} ({th})" if sym != th else f"γ_{th}", color, width=1.8, decimals=4))
+    title = ("Loss of effectiveness γ (0 healthy, 1 dead, > 1 reversed)" if bands else
+             "Loss of effectiveness γ per thruster (0 healthy, 1 dead, > 1 reversed)")
+    return Row("gamma", title, "γ [-]", traces, 1.3, shade=list(det.undecidable) if det else [],
                hlines=[(0.0, "", "#999"), (1.0, "dead", "#999")])
 
 
-def delta_row(det: DetectionView, trusted: bool = True) -> Row:
+DELTA_TITLE = "Fault measure δ = |γ_s − γ_b| / √(λ1 + λ2)  (eq. 12)"
+DELTA_TITLE_N = "Fault measure δ = max over thrusters of δ_i (eq. 12 generalised, docs/method.md §2.7)"
+
+
+def delta_row(det: DetectionView, trusted: bool = True, title: str = DELTA_TITLE) -> Row:
     """δ with its threshold; ``trusted=False`` (model mismatch) marks the detections as not trusted."""
     traces = [line(det.t, det.delta, "fault measure δ", COLORS["delta"], width=1.6, decimals=3)]
-    if det.events:
+    if det.detections:
         traces.append({"type": "scatter", "mode": "markers+text",
                        "name": "detections" if trusted else "detections (not trusted)",
-                       "x": arr([e.detected_s for e in det.events], 3),
-                       "y": arr([float(np.interp(e.detected_s, det.t, det.delta)) for e in det.events], 3),
-                       "text": [f"{e.thruster}" for e in det.events], "textposition": "top center",
+                       "x": arr([t for t, _ in det.detections], 3),
+                       "y": arr([float(np.interp(t, det.t, det.delta)) for t, _ in det.detections], 3),
+                       "text": [th for _, th in det.detections], "textposition": "top center",
                        "marker": {"symbol": "x", "size": 11,
                                   "color": COLORS["fault"] if trusted else COLORS["untrusted"]}})
-    return Row("delta", "Fault measure δ = |γ_s − γ_b| / √(λ1 + λ2)  (eq. 12)", "δ [-]", traces, 1.2,
+    return Row("delta", title, "δ [-]", traces, 1.2,
                shade=list(det.undecidable), hlines=[(det.threshold, f"threshold {det.threshold:g}", "#000")])
 
 
@@ -299,28 +308,3 @@ def thrust_row_any(frame: Frame) -> Row | None:
     traces = [line(*frame.series(c), c[len("thrust_"):-2], PALETTE[i % len(PALETTE)], decimals=2)
               for i, c in enumerate(cols)]
     return Row("thrust_any", "Thruster forces (per motor, + along its direction)", "force [N]", traces)
-
-
-def _undecidable_bands(t: np.ndarray, decidable: np.ndarray, why: str) -> list[tuple[float, float, str]]:
-    bad = ~np.asarray(decidable, bool)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
-    return [(float(t[a]), float(t[min(b, t.size - 1)]), why) for a, b in zip(edges[::2], edges[1::2])]
-
-
-def gamma_row_n(res) -> Row:
-    """γ per monitored thruster of the N-thruster stage (``FdiResultN``), undecidable stretches grey."""
-    tr, det = res.trace, res.detection
-    traces = [line(tr.t, tr.gamma[:, j], f"γ {n}", PALETTE[j % len(PALETTE)], width=1.6, decimals=4)
-              for j, n in enumerate(tr.thrusters)]
-    why = "; ".join(det.undecidable_reasons) or "undecidable"
-    return Row("gamma_n", "Loss of effectiveness γ per thruster (0 healthy, 1 dead, > 1 reversed)", "γ [-]",
-               traces, 1.3, shade=_undecidable_bands(tr.t, det.decidable, why),
-               hlines=[(0.0, "", "#999"), (1.0, "dead", "#999")])
-
-
-def delta_row_n(res) -> Row:
-    """max_i δ_i over decidable thrusters with the threshold."""
-    tr, det = res.trace, res.detection
-    return Row("delta_n", "Fault measure δ = max over thrusters of δ_i (eq. 12 generalised)", "δ [-]",
-               [line(tr.t, det.delta, "δ", COLORS["delta"], decimals=3)],
-               hlines=[(res.config.detector.delta_threshold, "threshold", COLORS["fault"])])

@@ -12,13 +12,15 @@ Entity paths, named by meaning (units in the last part):
 * ``/guidance/<column>``: references (``/guidance/depth_ref_m``, ...)
 * ``/thrusters/<name>_n``: commanded forces, ``/thrusters/raw/<name>`` raw outputs
 * ``/guidance/mode``: controller mode changes (text log)
-* ``/ekf/gamma/stern``, ``/ekf/gamma/bow``: γ; ``/ekf/gamma_sd/<thruster>``: its σ
+* ``/ekf/gamma/<thruster>``: γ (``stern``, ``bow``; or every monitored thruster of the N-thruster
+  stage, ``m1`` … ``m8``); ``/ekf/gamma_sd/<thruster>``: its σ
 * ``/ekf/state/<name>``: the other filter states; ``/ekf/innovation/<meas>`` (ν/√S)
 * ``/ekf/nis``: normalized innovation squared
-* ``/fdi/delta``, ``/fdi/threshold``: the fault measure and its threshold
-* ``/fdi/verdict``: the report's verdict at the log's start (text log: headline, then its
-  lines; level ERROR for a fault, WARN for a model mismatch or undecidable, else INFO), the
-  same one the HTML report and ``--json`` show
+* ``/fdi/delta``, ``/fdi/threshold``: the fault measure and its threshold (N-thruster stage:
+  δ = max_i δ_i, and ``/fdi/delta_i/<thruster>`` each thruster's δ_i)
+* ``/fdi/verdict``: the estimation stage's verdict at the log's start (text log: its text, then
+  the report's sentences; level ERROR for a fault, WARN for a model mismatch or undecidable, else
+  INFO), the same one the HTML report, ``fdi`` and ``--json`` show
 * ``/fdi/events``: fault events (text log, level WARN), ``/fdi/undecidable``: stretches; under
   a model mismatch each event text starts "NOT TRUSTED (model mismatch)"
 * ``/events``: the log's own events (mode changes, operator messages)
@@ -38,9 +40,9 @@ from pathlib import Path
 import numpy as np
 
 from ..frame import COLUMN_BY_NAME, Frame
-from .adapt import THRUSTERS, comparison_view, detection_view, gamma_view, innovation_view
+from .adapt import comparison_view, detection_view, detection_view_n, gamma_view, gamma_view_n, innovation_view
 from .inputs import ReportInputs
-from .summary import fmt_t, inputs_verdict
+from .summary import fmt_t, verdict_lines
 
 _VERDICT_LEVEL = {"fault": "ERROR", "model_mismatch": "WARN", "undecidable": "WARN"}
 TIMELINE = "dive_time"
@@ -137,39 +139,47 @@ def _write_recording(inputs: ReportInputs, path: Path) -> dict[str, int]:
     ev = frame.events
     if ev is not None and len(ev):
         w.texts("/events", ev["t_s"].to_numpy(float), [f"[{k}] {x}" for k, x in zip(ev["kind"], ev["text"])])
-    if inputs.trace is not None:
-        tr = inputs.trace
-        g = gamma_view(tr)
-        for th in THRUSTERS:
-            w.scalars(f"/ekf/gamma/{th}", g.t, g.gamma[th], name=f"γ {th}")
+    fdi = inputs.fdi
+    if fdi is not None:
+        tr = fdi.trace
+        pair = inputs.pair is not None
+        g = gamma_view(tr) if pair else gamma_view_n(tr)
+        for th, y in g.gamma.items():  # the pair's stern/bow, or every monitored thruster (m1..m8)
+            w.scalars(f"/ekf/gamma/{th}", g.t, y, name=f"γ {th}")
             w.scalars(f"/ekf/gamma_sd/{th}", g.t, g.sd[th], name=f"σ(γ {th})")
         for i, name in enumerate(tr.state_names):
             if not name.startswith("gamma_"):
                 w.scalars(f"/ekf/state/{name}", g.t, np.asarray(tr.x)[:, i], name=name)
         iv = innovation_view(tr)
-        for name, v in iv.normalized.items():
-            w.scalars(f"/ekf/innovation/{name}", iv.t, v, name=f"{name} ν/√S")
+        for name, val in iv.normalized.items():
+            w.scalars(f"/ekf/innovation/{name}", iv.t, val, name=f"{name} ν/√S")
         ok = iv.nis_dof > 0
         w.scalars("/ekf/nis", iv.t[ok], iv.nis[ok], name="NIS")
-    v = inputs_verdict(inputs)
+    v = inputs.verdict
+    lines = verdict_lines(v, inputs.warnings)
     t_start = float(frame.t[0]) if len(frame.t) else 0.0
-    w.texts("/fdi/verdict", np.full(1 + len(v.lines), t_start), [v.headline, *v.lines],
-            level=_VERDICT_LEVEL.get(v.status, "INFO"))
-    if inputs.detection is not None:
-        det = detection_view(inputs.detection)
+    w.texts("/fdi/verdict", np.full(1 + len(lines), t_start), [v.text, *lines],
+            level=_VERDICT_LEVEL.get(v.kind, "INFO"))
+    if fdi is not None:
+        det = detection_view(inputs.pair.detection) if inputs.pair is not None else detection_view_n(fdi)
         w.scalars("/fdi/delta", det.t, det.delta, name="δ")
         if det.t.size:
             w.scalars("/fdi/threshold", det.t[[0, -1]], np.array([det.threshold] * 2), name="δ threshold")
-        if det.events:
+        if inputs.any_layout is not None:  # δ_i of each thruster against the mean of the others
+            dn = inputs.any_layout.detection
+            for j, th in enumerate(dn.thrusters):
+                w.scalars(f"/fdi/delta_i/{th}", det.t, dn.delta_i[:, j], name=f"δ {th}")
+        events = v.events + v.untrusted_events
+        if events:
             untrusted = "NOT TRUSTED (model mismatch): " if v.model_mismatch else ""
-            w.texts("/fdi/events", np.array([e.detected_s for e in det.events]),
-                    [f"{untrusted}{e.thruster} thruster fault: onset {fmt_t(e.onset_s)}, γ = {e.gamma:.2f} "
-                     f"[{e.gamma_ci[0]:.2f}, {e.gamma_ci[1]:.2f}], peak δ {e.peak_delta:.1f}"
-                     for e in det.events],
+            w.texts("/fdi/events", np.array([e.detected_s for e in events]),
+                    [f"{untrusted}{' or '.join(e.candidates)} thruster fault: onset {fmt_t(e.onset_s)}, "
+                     f"γ = {e.gamma:.2f} [{e.gamma_ci95[0]:.2f}, {e.gamma_ci95[1]:.2f}], peak δ {e.peak_delta:.1f}"
+                     for e in events],
                     level="WARN")
-        if det.undecidable:
-            w.texts("/fdi/undecidable", np.array([a for a, _, _ in det.undecidable]),
-                    [f"undecidable until {fmt_t(b)}: {why}" for _, b, why in det.undecidable])
+        if v.undecidable:
+            w.texts("/fdi/undecidable", np.array([u.start_s for u in v.undecidable]),
+                    [f"undecidable until {fmt_t(u.end_s)}: {u.reason}" for u in v.undecidable])
     if inputs.comparison is not None:
         for i, run in enumerate(comparison_view(inputs.comparison).runs):
             _frame(w, run.simulated, prefix="/sim" if i == 0 else f"/sim_{i + 1}")

@@ -10,9 +10,12 @@ from __future__ import annotations
 import json
 import math
 from html import escape
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .summary import Verdict, fmt_confidence, fmt_duration, fmt_t
+from .summary import fmt_confidence, fmt_duration, fmt_t
+
+if TYPE_CHECKING:
+    from ..estimation.verdict import Verdict, VerdictEvent
 
 STATUS_CLASS = {"fault": "v-fault", "model_mismatch": "v-mismatch", "no_fault": "v-ok",
                 "undecidable": "v-undecidable", "not_analysed": "v-none"}
@@ -22,13 +25,14 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:{fmt}}{unit}"
 
 
-def verdict_box(v: Verdict) -> str:
-    items = "".join(f"<li>{escape(line)}</li>" for line in v.lines)
+def verdict_box(v: Verdict, lines: list[str]) -> str:
+    """The estimation stage's verdict: its text as the headline, ``lines`` (its sentences) below."""
+    items = "".join(f"<li>{escape(line)}</li>" for line in lines)
     und = ""
     if v.undecidable:
         rows = "".join(
-            f"<tr><td>{escape(fmt_t(u['start_s']))}</td><td>{escape(fmt_t(u['end_s']))}</td>"
-            f"<td>{escape(fmt_duration(u['end_s'] - u['start_s']))}</td><td>{escape(u['reason'])}</td></tr>"
+            f"<tr><td>{escape(fmt_t(u.start_s))}</td><td>{escape(fmt_t(u.end_s))}</td>"
+            f"<td>{escape(fmt_duration(u.end_s - u.start_s))}</td><td>{escape(u.reason)}</td></tr>"
             for u in v.undecidable[:50])
         more = note(f"… and {len(v.undecidable) - 50} more.") if len(v.undecidable) > 50 else ""
         und = ("<details class='undecidable'><summary>Undecidable stretches "
@@ -42,16 +46,16 @@ def verdict_box(v: Verdict) -> str:
         untrusted = (f"<details class='untrusted'><summary>Detector events, NOT TRUSTED ({n}): the "
                      "vehicle model does not fit this log, so these are not evidence of a fault</summary>"
                      f"{_events_table(v.untrusted_events)}</details>")
-    return (f"<section id='verdict' class='verdict {STATUS_CLASS[v.status]}' data-status='{v.status}'>"
-            f"<h2>{escape(v.headline)}</h2>{ev}<ul>{items}</ul>{untrusted}{und}</section>")
+    return (f"<section id='verdict' class='verdict {STATUS_CLASS[v.kind]}' data-status='{v.kind}'>"
+            f"<h2 class='verdict-text'>{escape(v.text)}</h2>{ev}<ul>{items}</ul>{untrusted}{und}</section>")
 
 
-def _events_table(events: list[dict[str, Any]]) -> str:
+def _events_table(events: tuple[VerdictEvent, ...]) -> str:
     rows = "".join(
-        f"<tr><td><b>{escape(e['thruster'])}</b></td><td>{escape(fmt_t(e['onset_s']))}</td>"
-        f"<td>{escape(fmt_t(e['detected_s']))}</td><td>{_num(e['gamma'])}</td>"
-        f"<td>{_num(e['gamma_ci'][0])} … {_num(e['gamma_ci'][1])}</td>"
-        f"<td>{_num(e['peak_delta'], '.1f')}</td><td>{escape(fmt_confidence(e['confidence']))}</td></tr>"
+        f"<tr><td><b>{escape(' or '.join(e.candidates))}</b></td><td>{escape(fmt_t(e.onset_s))}</td>"
+        f"<td>{escape(fmt_t(e.detected_s))}</td><td>{_num(e.gamma)}</td>"
+        f"<td>{_num(e.gamma_ci95[0])} … {_num(e.gamma_ci95[1])}</td>"
+        f"<td>{_num(e.peak_delta, '.1f')}</td><td>{escape(fmt_confidence(e.confidence))}</td></tr>"
         for e in events)
     return ("<table class='events'><thead><tr><th>thruster</th><th>onset</th><th>detected</th>"
             "<th>γ identified</th><th>γ 95 % interval</th><th>peak δ</th><th>confidence</th></tr></thead>"
@@ -152,22 +156,6 @@ def events_table(frame) -> str:
             f"<th>source</th></tr></thead><tbody>{rows}</tbody></table>{more}")
 
 
-def generic_result(obj: Any) -> str:
-    """A later stage's result shown as a key/value table (its ``to_dict()`` or dict)."""
-    d = obj.to_dict() if hasattr(obj, "to_dict") else (obj if isinstance(obj, dict) else vars(obj))
-    findings = d.get("findings") if isinstance(d, dict) else None
-    out = ""
-    if findings:
-        out += "<ul>" + "".join(f"<li>{escape(str(f))}</li>" for f in findings) + "</ul>"
-    rows = [(str(k), f"<code>{escape(json.dumps(v, default=str)[:400])}</code>")
-            for k, v in d.items() if k != "findings" and not _is_big(v)]
-    return out + _kv_table(rows)
-
-
-def _is_big(v: Any) -> bool:
-    return hasattr(v, "__len__") and not isinstance(v, str | dict) and len(v) > 20
-
-
 def config_block(cfg: dict[str, Any]) -> str:
     if not cfg:
         return note("No configuration was recorded.")
@@ -207,6 +195,8 @@ def comparison_tables(cv) -> str:
                        for m in run.metrics)
         out.append(f"<h3>{escape(run.label)}</h3><table class='events sortable metrics'>"
                    f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+    if cv.fit:
+        out.append("<ul class='replay-fit'>" + "".join(f"<li>{escape(n)}</li>" for n in cv.fit) + "</ul>")
     if cv.notes:
         out.append("<ul>" + "".join(f"<li>{escape(n)}</li>" for n in cv.notes) + "</ul>")
     out.append(note("Errors are simulated − recorded, in SI units (m, rad, N), over the whole log."))
