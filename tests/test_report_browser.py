@@ -146,3 +146,66 @@ def test_reports_of_real_logs_draw_without_errors(real_logs, tmp_path, browser):
         assert all(0 <= t < 800 for t in tops), (name, tops)
         stem = name.replace(".", "-")
         browser.screenshot(ARTIFACTS / f"real-{stem}-1280.png")
+
+
+#: per panel (y axis) of the main figure: drawn points plotly holds in the page (a line's point
+#: counts when it joins the previous one: a segment, with connectgaps off; a marker counts alone),
+#: and the rendered line paths of its subplot
+PANEL_POINTS = """(() => {
+  const gd = document.getElementById('plot-main');
+  const out = {};
+  gd.data.forEach(tr => {
+    const ya = tr.yaxis || 'y', x = tr.x || [], y = tr.y || [];
+    const ok = i => i >= 0 && i < x.length && x[i] !== null && y[i] !== null && y[i] !== undefined;
+    const lines = (tr.mode || 'lines').indexOf('lines') >= 0;
+    let n = 0;
+    for (let i = 0; i < x.length; i++) if (ok(i) && (!lines || ok(i - 1))) n++;
+    const key = ya === 'y' ? 'y' : ya;
+    out[key] = out[key] || {points: 0, title: ''};
+    out[key].points += n;
+  });
+  const lay = gd.layout;
+  Object.keys(out).forEach(k => {
+    const ax = lay[k === 'y' ? 'yaxis' : 'yaxis' + k.slice(1)];
+    out[k].title = (ax && ax.title && ax.title.text) || '';
+    const sub = document.querySelector('.subplot.' + (k === 'y' ? 'xy' : 'x' + k.slice(1) + k));
+    out[k].paths = sub ? Array.from(sub.querySelectorAll('.scatterlayer path.js-line'))
+      .filter(p => (p.getAttribute('d') || '').split(/[MLHV]/).length > 3).length : -1;
+  });
+  return out;
+})()"""
+
+
+@pytest.mark.browser
+def test_every_panel_of_a_real_multi_rate_log_shows_points(real_logs, tmp_path, browser):
+    """ardusub-sea-guided.BIN: five 10 Hz DataFlash messages a few µs apart, so the EKF's steps are
+    µs apart; the γ, δ and decision-statistic panels drew nothing when gaps were measured against
+    the merged trace's median step. Every panel must now show points and drawn lines."""
+    from mares_logs.report.pipeline import analyze_log
+
+    inputs = analyze_log(real_logs / "ardusub-sea-guided.BIN")
+    out = tmp_path / "sea.html"
+    write_report(inputs, out)
+    browser.errors.clear()
+    browser.open(out.as_uri())
+    browser.wait_for("window.__report && window.__report.done === true")
+    assert browser.errors == [] and browser.evaluate("window.__report.errors") == []
+    panels = browser.evaluate(PANEL_POINTS)
+    titles = {p["title"].split(" [")[0]: p for p in panels.values()}
+    assert {"γ", "δ", "I"} <= set(titles), sorted(titles)  # γ per thruster, δ, decision statistic I
+    for name, p in panels.items():  # the mode row keeps only its changes (steps)
+        assert p["points"] >= (1 if p["title"] == "mode" else 100), (name, p)
+        assert p["paths"] >= 1, (name, p)  # some line of the panel has geometry on screen
+    # every γ line is drawn nearly whole: about its decimation budget of points per thruster
+    drawn = min(inputs.fdi.trace.t.size, inputs.settings.max_points)
+    assert titles["γ"]["points"] >= 0.9 * drawn * len(inputs.fdi.trace.thrusters), titles["γ"]
+    # undecidable stretches are shaded once: no two grey bands of a row overlap
+    shapes = browser.evaluate("document.getElementById('plot-main').layout.shapes"
+                              ".filter(s => s.type === 'rect').map(s => [s.xref, s.x0, s.x1])")
+    by_row: dict[str, list] = {}
+    for xref, a, b in shapes:
+        by_row.setdefault(xref, []).append((a, b))
+    for spans in by_row.values():
+        spans.sort()
+        assert all(b0 < a1 for (_, b0), (a1, _) in zip(spans, spans[1:])), spans
+    browser.screenshot(ARTIFACTS / "real-ardusub-sea-guided-BIN-panels-1280-full.png", full_page=True)

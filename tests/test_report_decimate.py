@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -67,3 +68,22 @@ def test_steps_keep_changes_only():
     m = np.array(["normal", "normal", "bow_only", "bow_only", "normal", "normal"], dtype=object)
     tt, mm = decimate.steps(t, m)
     assert tt.tolist() == [0, 2, 4, 5] and mm.tolist() == ["normal", "bow_only", "normal", "normal"]
+
+
+def test_gaps_are_judged_on_the_series_own_typical_step_on_a_multi_rate_axis():
+    """A trace on the union of five 10 Hz sensors sampled a few µs apart (ArduSub DataFlash): the
+    median step is µs, so every 0.1 s step looked like a gap and the line drew nothing. The
+    time-weighted typical step is 0.1 s: no gap; a real 3 s hole still is one."""
+    base = np.arange(0.0, 60.0, 0.1)
+    t = np.sort(np.concatenate([base + k * 1e-5 for k in range(5)]))
+    assert np.median(np.diff(t)) < 1e-4
+    assert decimate.typical_step(t) == pytest.approx(0.1, abs=1e-4)
+    assert decimate.gap_breaks(t).size == 0
+    holed = t[(t < 20.0) | (t > 23.0)]
+    br = decimate.gap_breaks(holed)
+    assert br.size == 1 and holed[br[0] - 1] < 20.0 < 23.0 < holed[br[0]]
+    tt, yy = decimate.minmax(t, np.sin(t))  # drawn: no NaN separator inside the run
+    assert np.isfinite(yy).all() and tt.size == t.size
+    # regular sampling: the typical step is the median step
+    reg = np.arange(0.0, 10.0, 0.02)
+    assert decimate.typical_step(reg) == pytest.approx(np.median(np.diff(reg)))

@@ -5,8 +5,15 @@ thousand points per trace. Plain subsampling would hide exactly what a reader lo
 for (a spike in δ, a thruster saturating), so each bucket of samples keeps its
 minimum and its maximum, in time order (the "min/max" or M4-lite scheme): the drawn
 envelope is the true envelope at screen resolution. Gaps in a signal (no samples for
-longer than ``gap_factor`` × its median sample interval) are cut with a NaN so the
-line breaks instead of bridging missing data.
+longer than ``gap_factor`` × its typical sample interval, :func:`typical_step`) are cut with a
+NaN so the line breaks instead of bridging missing data.
+
+Each series is judged on its own sample times. The EKF's series (γ, δ, the decision statistic)
+live on the trace's steps, the union of every sensor's sample times: on a multi-rate log whose
+sensors sample a few µs apart (ArduSub DataFlash: five 10 Hz messages within 50 µs) the
+*median* step is 42 µs and every 0.1 s step looked like a gap, so the lines broke into runs of
+one or two points and drew nothing. The typical step is therefore the time-weighted median (the
+step length that covers half the series' time span), which is the median for regular sampling.
 
 Analysis code never calls this module: it is for pictures.
 """
@@ -19,15 +26,26 @@ DEFAULT_POINTS = 4000
 GAP_FACTOR = 5.0
 
 
+def typical_step(t: np.ndarray) -> float:
+    """The time-weighted median sample interval: the step Δ such that steps ≤ Δ cover half of the
+    series' span (NaN for fewer than two distinct times)."""
+    dt = np.diff(np.asarray(t, dtype=float))
+    dt = np.sort(dt[dt > 0])
+    if dt.size == 0:
+        return float("nan")
+    cum = np.cumsum(dt)
+    return float(dt[np.searchsorted(cum, 0.5 * cum[-1])])
+
+
 def gap_breaks(t: np.ndarray, gap_factor: float = GAP_FACTOR) -> np.ndarray:
-    """Indices i where a gap lies between samples i-1 and i (Δt > gap_factor × median Δt)."""
+    """Indices i where a gap lies between samples i-1 and i (Δt > gap_factor × :func:`typical_step`)."""
+    t = np.asarray(t, dtype=float)
     if t.size < 3:
         return np.empty(0, dtype=int)
-    dt = np.diff(t)
-    med = float(np.median(dt))
-    if med <= 0:
+    step = typical_step(t)
+    if not step > 0:
         return np.empty(0, dtype=int)
-    return np.flatnonzero(dt > gap_factor * med) + 1
+    return np.flatnonzero(np.diff(t) > gap_factor * step) + 1
 
 
 def _minmax_segment(t: np.ndarray, y: np.ndarray, n_buckets: int) -> tuple[np.ndarray, np.ndarray]:
