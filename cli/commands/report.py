@@ -44,7 +44,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "the others still get reports (exit code 2 if any log failed, unless --fail-on found its verdict "
                     "in some log: that code wins, the failed logs are still listed).\n\n"
                     "--fail-on fault|mismatch|undecidable exits 3, 4 or 5 when the report's verdict is that "
-                    "(undecidable includes 'mostly undecidable' and 'not analysed'); for a folder, the most "
+                    "(undecidable includes too little of the dive judged and 'not analysed'); for a folder, the most "
                     "serious verdict over its logs: fault, then mismatch, then undecidable."),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
