@@ -80,6 +80,38 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
 }
 
 
+#: objects nested in several outputs, with their own schema file: name -> (where, keys, {list key: item keys})
+NESTED: dict[str, tuple[str, dict[str, str], dict[str, dict[str, str]]]] = {
+    "verdict": ("the FDI stage's verdict (mares_logs/estimation/verdict.py Verdict.to_dict): fdi --json "
+                "verdict_detail, report --json and view --json verdict", {
+                    "kind": S, "text": S, "stage": S, "events": A, "untrusted_events": A, "undecidable": A,
+                    "decidable_fraction": N, "min_decidable_fraction": N, "model_fit": O, "reasons": A,
+                    "delta_threshold": N, "peak_delta": N, "peak_delta_t_s": N, "faulty_thrusters": A,
+                    "thrusters": A, "vehicle": S, "gamma_median": O},
+                {"events": {"thruster": S, "candidates": A, "onset_s": N, "detected_s": N, "identified_s": N,
+                            "peak_s": N, "end_s": N, "peak_delta": N, "gamma": N, "gamma_ci95": A,
+                            "gamma_others": O, "confidence": N, "note": S},
+                 "undecidable": {"start_s": N, "end_s": N, "reason": S}}),
+}
+
+
+def _object(keys: dict[str, str]) -> dict:
+    return {"type": "object", "required": list(keys),
+            "properties": {k: ({"type": [t, "null"]} if t else {}) for k, t in keys.items()},
+            "additionalProperties": True}
+
+
+def nested_schema(name: str) -> dict:
+    where, keys, items = NESTED[name]
+    out = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": f"mares-analyze.{name}.schema.json",
+           "title": where, **_object(keys)}
+    out["properties"]["kind"] = {"enum": ["fault", "model_mismatch", "no_fault", "undecidable", "not_analysed"]}
+    for k, sub in items.items():
+        out["properties"][k] = {"type": "array", "items": _object(sub)}
+    out["properties"]["untrusted_events"] = {"type": "array", "items": _object(items["events"])}
+    return out
+
+
 def schema(name: str) -> dict:
     where, keys = OUTPUTS[name]
     props: dict = {"schema": {"const": f"mares-analyze.{name}"},
@@ -98,7 +130,8 @@ def schema(name: str) -> dict:
 
 
 def render(name: str) -> str:
-    return json.dumps(schema(name), indent=2, ensure_ascii=False) + "\n"
+    obj = nested_schema(name) if name in NESTED else schema(name)
+    return json.dumps(obj, indent=2, ensure_ascii=False) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -107,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dir", type=Path, default=SCHEMA_DIR, help=f"schema folder (default: {SCHEMA_DIR})")
     args = ap.parse_args(argv)
     stale = []
-    for name in OUTPUTS:
+    for name in [*OUTPUTS, *NESTED]:
         path = args.dir / f"{name}.schema.json"
         if args.write:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -25,7 +25,20 @@ def test_schema_files_are_up_to_date():
     assert json_schemas.main(["--dir", str(ROOT / "schemas" / "cli")]) == 0, \
         "run: python -m mares_analyze.json_schemas --write"
     on_disk = {p.name for p in (ROOT / "schemas" / "cli").glob("*.schema.json")}
-    assert on_disk == {f"{n}.schema.json" for n in json_schemas.OUTPUTS}
+    assert on_disk == {f"{n}.schema.json" for n in [*json_schemas.OUTPUTS, *json_schemas.NESTED]}
+
+
+@pytest.mark.parametrize("log", ["bow_fault_hover.mcap", "heavy_dead_m7.bin"])
+def test_the_verdict_object_validates_against_its_schema(log, capsys):
+    """fdi --json verdict_detail (both stages) against schemas/cli/verdict.schema.json."""
+    verdict = json.loads((ROOT / "schemas" / "cli" / "verdict.schema.json").read_text())
+    assert main(["fdi", str(SAMPLES / log), "--json", "-q"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    jsonschema.validate(out["verdict_detail"], verdict)
+    assert out["verdict_detail"]["events"] and out["verdict_detail"]["kind"] == out["status"] == "fault"
+    bad = {**out["verdict_detail"], "kind": "healthy"}
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(bad, verdict)
 
 
 def test_every_print_json_call_names_a_known_schema():

@@ -3,9 +3,9 @@ or listed with its one-line error naming the file, and the reports carry the log
 
 from __future__ import annotations
 
+from mares_logs.estimation.verdict import KINDS as VERDICTS
 from mares_logs.report import file_sha256
 from mares_logs.report.fleet import find_logs, write_fleet
-from mares_logs.report.summary import VERDICTS
 
 
 def test_fleet_over_real_logs(real_logs, tmp_path):

@@ -70,3 +70,23 @@ def test_entity_paths_by_meaning():
     assert entity_for("pitch_ref_rad") == "/guidance/pitch_ref_rad"
     assert entity_for("mode") is None and entity_for("t_s") is None
     assert entity_for("x_battery_v") == "/extra/x_battery_v"
+
+
+def test_recording_of_the_n_thruster_stage_has_gamma_and_delta_per_thruster(tmp_path):
+    """heavy_dead_m7.bin (BlueROV2 Heavy, one γ per motor): the recording holds γ and σ(γ) of every
+    monitored thruster, δ, each δ_i, and the stage's verdict with m7 named."""
+    from pathlib import Path
+
+    from mares_logs.report.pipeline import analyze_log
+
+    inputs = analyze_log(Path(__file__).resolve().parents[1] / "sample_logs" / "heavy_dead_m7.bin")
+    tr = inputs.fdi.trace
+    counts = write_recording(inputs, tmp_path / "heavy.rrd")
+    for th in tr.thrusters:
+        assert counts[f"/ekf/gamma/{th}"] == tr.t.size, th
+        assert counts[f"/ekf/gamma_sd/{th}"] == tr.t.size, th
+        assert counts[f"/fdi/delta_i/{th}"] == int(np.isfinite(inputs.fdi.detection.delta_i[:, tr.thrusters.index(th)])
+                                                   .sum()), th
+    assert counts["/fdi/delta"] == int(np.isfinite(inputs.fdi.detection.delta).sum())
+    assert counts["/fdi/events"] == 1 and counts["/fdi/verdict"] >= 2
+    assert "/ekf/gamma/stern" not in counts and "/fdi/undecidable" in counts
