@@ -161,19 +161,25 @@ def to_dict(obj: Any) -> Any:
 #: keys that say where a configuration was read from, not what it is: recorded, never hashed, so
 #: the same configuration has the same hash whatever the install path or file name (issue 15)
 PATH_KEYS = frozenset({"source", "vehicle_source", "analysis_file"})
+#: how deep the file-path keys sit in the hashed objects ({"analysis": {"source": ...}}, a vehicle's
+#: own "source"); deeper "source" keys are descriptions (a thrust curve's citation) and stay hashed
+PATH_DEPTH = 2
 
 
-def _without_paths(obj: Any) -> Any:
+def _without_paths(obj: Any, depth: int = 0) -> Any:
+    """``obj`` with the values of :data:`PATH_KEYS` blanked (kept as "", so a configuration recorded
+    with an empty source hashes as before)."""
     if isinstance(obj, dict):
-        return {k: _without_paths(v) for k, v in obj.items() if k not in PATH_KEYS}
+        return {k: ("" if k in PATH_KEYS and depth <= PATH_DEPTH else _without_paths(v, depth + 1))
+                for k, v in obj.items()}
     if isinstance(obj, list):
-        return [_without_paths(v) for v in obj]
+        return [_without_paths(v, depth + 1) for v in obj]
     return obj
 
 
 def config_hash(obj: Any) -> str:
     """Short stable hash of an effective configuration: its values, not the paths of the files
-    they came from (:data:`PATH_KEYS` are left out at every level)."""
+    they came from (:data:`PATH_KEYS` blanked)."""
     blob = json.dumps(_without_paths(to_dict(obj)), sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:12]
 
