@@ -60,6 +60,12 @@ class EkfConfig:
     # enter the model as held inputs (a BlueROV2 does not model pitch but its depth rate and
     # restoring forces depend on it); false = those angles are 0, the paper's vertical plane
     measured_angle_inputs: bool = field(default=True, metadata={config.OMIT_DEFAULT: True})
+    # N-thruster filter: also update on the logged roll and yaw rates (frame roll_rate_rad_s,
+    # yaw_rate_rad_s). Off by default, measured: ArduSub's outputs are logged at 10 Hz from a much
+    # faster rate loop, so the logged forces are noisy samples of the ones that acted; a precise
+    # rate then pulls the γ of motors with chattering commands towards "weaker" (a healthy simulated
+    # BlueROV2's γ_m3 median 0.37 -> 1.01 with the yaw rate); the angles carry the slow information
+    roll_yaw_rates: bool = field(default=False, metadata={config.OMIT_DEFAULT: True})
 
     def __post_init__(self):
         require_non_negative(self, ["q_z_m2_s", "q_theta_rad2_s", "q_w_m2_s3", "q_q_rad2_s3", "q_gamma_1_s",

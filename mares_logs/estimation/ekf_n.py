@@ -18,7 +18,7 @@ angles as held inputs (surge speed when logged, measured angles of non-modelled 
 
 Measurements (slots present when the state has them and the frame has the column): depth at
 the sensor position (z + e_zᵀ R(Θ) r_s: z − x_s sin θ for MARES), roll, pitch, yaw (innovation
-wrapped), pitch rate, heave speed (DVL). Multi-rate: each update uses what that row has.
+wrapped), roll, pitch and yaw rates, heave speed (DVL). Multi-rate: each update uses what that row has.
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ from .config import AnalysisConfig, EkfConfig
 #: measurement slots in canonical order: (frame column, state name it observes, kind)
 #: kind 0 = depth at the sensor, 1 = direct, 2 = direct angle (wrapped innovation)
 SLOTS = (("depth_m", "z_m", 0), ("pitch_rad", "theta_rad", 2), ("pitch_rate_rad_s", "q_rad_s", 1),
-         ("heave_mps", "w_mps", 1), ("roll_rad", "phi_rad", 2), ("yaw_rad", "psi_rad", 2))
+         ("heave_mps", "w_mps", 1), ("roll_rad", "phi_rad", 2), ("yaw_rad", "psi_rad", 2),
+         ("roll_rate_rad_s", "p_rad_s", 1), ("yaw_rate_rad_s", "r_rad_s", 1))
 _ANGLE_INPUT = {"roll_rad": 3, "pitch_rad": 4, "yaw_rad": 5}  # η index a measured angle feeds
 
 
@@ -190,9 +191,14 @@ class GeneralEKF:
         sig = {"depth_m": c.depth_sigma_m or s.depth_sigma_m, "pitch_rad": c.pitch_sigma_rad or s.pitch_sigma_rad,
                "pitch_rate_rad_s": c.pitch_rate_sigma_rad_s or s.pitch_rate_sigma_rad_s,
                "heave_mps": c.heave_sigma_mps, "roll_rad": s.roll_sigma_rad or s.pitch_sigma_rad,
-               "yaw_rad": s.yaw_sigma_rad or s.pitch_sigma_rad}
+               "yaw_rad": s.yaw_sigma_rad or s.pitch_sigma_rad,
+               # body rates from the same gyro as the pitch rate
+               "roll_rate_rad_s": c.pitch_rate_sigma_rad_s or s.pitch_rate_sigma_rad_s,
+               "yaw_rate_rad_s": c.pitch_rate_sigma_rad_s or s.pitch_rate_sigma_rad_s}
         out = []
         for col, state, kind in SLOTS:
+            if col in ("roll_rate_rad_s", "yaw_rate_rad_s") and not c.roll_yaw_rates:
+                continue  # EkfConfig.roll_yaw_rates: why off by default
             if state in self.names and col in available and (col != "heave_mps" or c.use_heave):
                 out.append((col, kind, self.names.index(state), float(sig[col])))
         return out

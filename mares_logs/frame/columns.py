@@ -81,6 +81,10 @@ COLUMNS: tuple[Column, ...] = (
     Column("heave_mps", "float64", "m/s", "+ down (body z)",
            "Heave speed w, only when measured (DVL)", symbol="w", bounds=(-10.0, 10.0),
            group="navigation"),
+    Column("roll_rate_rad_s", "float64", "rad/s", "+ starboard going down", "Roll rate (body x rate)",
+           symbol="p", bounds=(-20.0, 20.0), group="navigation"),
+    Column("yaw_rate_rad_s", "float64", "rad/s", "+ clockwise seen from above", "Yaw rate (body z rate)",
+           symbol="r", bounds=(-20.0, 20.0), group="navigation"),
     # -- actuation -------------------------------------------------------------------------
     Column("thrust_stern_n", "float64", "N", "+ pushes vehicle down (+z body)",
            "Stern vertical thruster commanded force", symbol="f_s",
