@@ -71,9 +71,14 @@ def _fault(vp, rng, duration_s: float):
 
 
 def _judge(frame, vp, acfg, fault) -> dict:
+    from mares_logs.errors import MaresError
     from mares_logs.estimation.fdi_n import run_fdi_n
 
-    res = run_fdi_n(frame, vp, acfg)
+    try:
+        res = run_fdi_n(frame, vp, acfg)
+    except MaresError as exc:  # counted in the table, never stops the benchmark
+        return {"verdict": "error", "nis": float("nan"), "decidable": 0.0, "named": None, "delay_s": None,
+                "thruster": "", "events": [], "error": str(exc)[-120:]}
     ev = res.detection.events
     out = {"verdict": res.status, "nis": res.nis_ratio, "decidable": 1 - res.detection.undecidable_fraction(),
            "named": None, "delay_s": None, "thruster": "",
@@ -109,8 +114,12 @@ def trial(vehicle: str, i: int, seed0: int) -> list[dict]:
         tmp = Path(d)
         cal_m = replace(load_rov_mission(missions[f"{prefix}_calibration"]), plant=plant)
         cal_frame = _frame(cal_m, tmp, seed=int(rng.integers(1 << 30)))
-        cal = calibrate_vehicle(cal_frame, shipped, acfg)
-        calibrated = cal.vehicle if cal.status == "ok" else shipped
+        try:
+            cal = calibrate_vehicle(cal_frame, shipped, acfg)
+            cal_status = cal.status
+        except Exception as exc:  # noqa: BLE001 - a benchmark row, not a crash
+            cal, cal_status = None, f"error: {exc}"[:80]
+        calibrated = cal.vehicle if cal is not None and cal.status == "ok" else shipped
         base = load_rov_mission(missions[f"{prefix}_healthy"])
         plant_s = f"ΔB {plant.buoyancy_delta_n:+5.1f} N, D×{plant.damping_scale:.2f}, M_A×{plant.added_mass_scale:.2f}"
         for faulty in (False, True):
@@ -119,7 +128,7 @@ def trial(vehicle: str, i: int, seed0: int) -> list[dict]:
             m = replace(base, name=f"{prefix}_{i}_{'fault' if faulty else 'healthy'}", reference=ref, plant=plant,
                         faults=(fault,) if fault else ())
             fr = _frame(m, tmp, seed=int(rng.integers(1 << 30)))
-            row = {"vehicle": vehicle, "trial": i, "plant": plant_s, "calibration": cal.status,
+            row = {"vehicle": vehicle, "trial": i, "plant": plant_s, "calibration": cal_status,
                    "truth": "healthy" if fault is None else fault.kind,
                    "motor": fault.thruster if fault else "",
                    "where": "" if fault is None else ("vertical" if abs(shipped.thruster(fault.thruster).direction[2])
@@ -150,7 +159,7 @@ def _detail(f) -> str:
 
 def summary(rows: list[dict], key: str) -> list[str]:
     out = [f"{'vehicle':15s} {'truth':9s} {'motor':10s} runs  no_fault  FAULT (named/wrong)  MISMATCH  UNDECID."
-           f"  delay≤2 s (commanded)  mean delay"]
+           f"  error  delay≤2 s (commanded)  mean delay"]
     groups = sorted({(r["vehicle"], r["truth"], r["where"]) for r in rows})
     for g in groups:
         rr = [r for r in rows if (r["vehicle"], r["truth"], r["where"]) == g]
@@ -160,7 +169,7 @@ def summary(rows: list[dict], key: str) -> list[str]:
         wrong = len(fault) - named if g[1] != "healthy" else 0
         line = (f"{g[0]:15s} {g[1]:9s} {g[2]:10s} {len(rr):4d}  {sum(x['verdict'] == 'no_fault' for x in v):8d}  "
                 f"{len(fault):5d} ({named}/{wrong})      {sum(x['verdict'] == 'model_mismatch' for x in v):8d}  "
-                f"{sum(x['verdict'] == 'undecidable' for x in v):8d}")
+                f"{sum(x['verdict'] == 'undecidable' for x in v):8d}  {sum(x['verdict'] == 'error' for x in v):5d}")
         if g[1] in ("dead", "reversed"):
             cmd = [r for r in rr if r.get("commanded_n", 0) >= 0.5]
             fast = sum(1 for r in cmd if r[key]["delay_s"] is not None and r[key]["delay_s"] <= 2.0 and r[key]["named"])

@@ -287,9 +287,16 @@ def replay_n(frame, vehicle: VehicleParams, cfg: EkfConfig | AnalysisConfig | No
     CMDk, INPk = np.ascontiguousarray(CMD[k0:]), np.ascontiguousarray(INP[k0:])
     KN.run_kernel(t, CMDk, INPk, np.ascontiguousarray(Y[k0:]), R, qc, x0, ekf.initial_covariance(), ekf.tau,
                   float(ekf.cfg.max_step_s), c, CMDk[0].copy(), X, PD, PG, INN, SV, NIS, DOF)
-    if not np.all(np.isfinite(X[-1])):
-        bad = int(np.argmax(~np.all(np.isfinite(X), axis=1)))
-        raise AnalysisError(f"{src}: the EKF diverged at t = {t[bad]:.3f} s (non-finite state)")
+    finite = np.all(np.isfinite(X), axis=1) & np.all(np.isfinite(PD), axis=1)
+    if not finite.all():
+        bad = int(np.argmax(~finite))
+        if t[bad] - t[0] < 10.0:
+            raise AnalysisError(f"{src}: the EKF diverged at t = {t[bad]:.3f} s (non-finite state)")
+        # a vehicle that tumbles (a reversed thruster, say) leaves the model's domain: judge what came
+        # before, and say where the analysis stopped
+        warnings.append(f"the EKF diverged at t = {t[bad]:.2f} s (non-finite state; the vehicle left the "
+                        f"model's domain): the {t[-1] - t[bad]:.0f} s after it are not analysed")
+        t, X, PD, PG, INN, SV, NIS, DOF, CMDk = (a[:bad] for a in (t, X, PD, PG, INN, SV, NIS, DOF, CMDk))
     effective = {"ekf": _config.to_dict(ekf.cfg), "vehicle": _config.to_dict(vehicle), "R_diag": R.tolist(),
                  "Q_spectral": qc.tolist(), "slots": [s[0] for s in slots]}
     return TraceN(t=t, state_names=ekf.names, x=X, p_diag=PD, p_gamma=PG, thrusters=ekf.thrusters,
