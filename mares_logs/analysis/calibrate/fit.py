@@ -9,6 +9,10 @@ the integral by the trapezoid rule on the grid. Integrating instead of different
 the rates' noise out of second derivatives; the windows are short enough (a few seconds)
 that a constant-bias error does not accumulate and long enough to average the noise.
 
+Groups: DOFs linked by a shared correction (roll and pitch through the righting arm r_B z)
+form a group, fitted on its own equations only (:func:`groups`), two sweeps over the groups.
+Windows a DOF does not use (heave while tilted, :mod:`.data`) enter with weight 0.
+
 Weights: each DOF's residuals are divided by their RMS (N·s and N·m·s are not comparable),
 first at the vehicle file's values, then ``reweight_passes`` times at the estimate.
 Solver: bounded least squares (scipy ``least_squares``, trust-region reflective) in
