@@ -161,15 +161,24 @@ def calibrate_vehicle(frame, vp: VehicleParams, acfg: AnalysisConfig, cfg: Calib
     warnings = list(out.warnings)
     at_bound = [e.name for e in estimates.values() if e.status == "bound" and e.name.startswith("gain_")]
     unsettled = any(n.startswith("thruster gains did not settle") for n in notes)
+    before, after = judgements[0], judgements[1]
+    why = ""
     if at_bound or unsettled:
         # a gain that runs to its bound, or γ that never settles, means the file cannot describe the
         # vehicle with these data (a MOT_n_DIRECTION the log does not state, a wrong thrust curve):
         # a file written from it would be trusted for the wrong reason
-        why = (f"thruster gain(s) {', '.join(g[5:] for g in at_bound)} ran to their bounds" if at_bound
-               else "the thrusters' γ did not settle")
-        return Calibration(status="unreliable", reason=(
-            f"{why}: the log's thrust and motion disagree more than a calibration can explain (a MOT_n_DIRECTION "
-            "the log does not state, a wrong thrust curve or frame); no vehicle file written"),
+        why = ((f"thruster gain(s) {', '.join(g[5:] for g in at_bound)} ran to their bounds" if at_bound
+                else "the thrusters' γ did not settle") + ": the log's thrust and motion disagree more than a "
+               "calibration can explain (a MOT_n_DIRECTION the log does not state, a wrong thrust curve or frame)")
+    elif after.decidable_fraction < acfg.detector.min_decidable_fraction:
+        why = (f"only {100 * after.decidable_fraction:.0f} % of the fitted span can be judged (surface, saturation, "
+               "idle thrusters): not a dive to calibrate on")
+    elif after.nis_ratio > max(1.5, 1.5 * before.nis_ratio):
+        # the calibrated file must explain its own dive at least as well as the input file did
+        why = (f"the calibrated file explains its own dive worse than the input file (NIS/dof {before.nis_ratio:.2f} "
+               f"-> {after.nis_ratio:.2f})")
+    if why:
+        return Calibration(status="unreliable", reason=f"{why}; no vehicle file written",
             parameters=estimates, rms_nominal=out.rms_nominal, rms_fitted=out.rms_fitted, judgements=judgements,
             warnings=warnings, **{**base, "notes": notes})
     if all(e.status != "estimated" for e in estimates.values()):

@@ -23,10 +23,10 @@ class DataConfig:
     gap_s: float = 0.5
     min_depth_m: float = 0.5
     min_windows: int = 20
-    heave_max_tilt_rad: float = 0.08
+    heave_max_roll_rad: float = 0.08
 
     def __post_init__(self):
-        require_positive(self, ["step_s", "smooth_s", "window_s", "gap_s", "min_windows", "heave_max_tilt_rad"])
+        require_positive(self, ["step_s", "smooth_s", "window_s", "gap_s", "min_windows", "heave_max_roll_rad"])
         if self.window_s < 2 * self.step_s:
             raise ValueError("data.window_s must span at least two grid steps")
         if self.smooth_s < 3 * self.step_s:
@@ -79,9 +79,12 @@ class GainConfig:
     min_active_s: float = 20.0
     lower: float = 0.3
     upper: float = 2.0
+    per: str = "group"  # "group": one factor for the vertical and one for the horizontal thrusters; "thruster"
 
     def __post_init__(self):
         require_positive(self, ["tolerance", "max_passes", "batch_s", "lower", "upper"])
+        if self.per not in ("group", "thruster"):
+            raise ValueError(f"gains.per must be 'group' or 'thruster', is {self.per!r}")
         if self.lower >= self.upper:
             raise ValueError("gains.lower must be below gains.upper")
 

@@ -13,9 +13,9 @@ On a uniform grid (``[data] step_s``) over the span asked for:
   M Δν = ∫τ dt see one filter (it commutes with the linear terms).
 
 A grid point is used when every signal has a sample within ``gap_s`` and the origin is deeper
-than ``min_depth_m``; the used runs are cut into windows of ``window_s``. Windows tilted more
-than ``heave_max_tilt_rad`` are kept out of the heave equation (w depends on the unmeasured
-u, v there).
+than ``min_depth_m``; the used runs are cut into windows of ``window_s``. Windows rolled more
+than ``heave_max_roll_rad`` are kept out of the heave equation (w depends on the unmeasured
+sway speed v there).
 """
 
 from __future__ import annotations
@@ -165,15 +165,17 @@ def build_calib_data(frame, vp: VehicleParams, cfg: DataConfig, *, span_s: tuple
     keep = np.ones((windows.shape[0], len(dofs)), bool)
     if 2 in dofs and windows.size:
         # heave's w carries sθ u and cθ sφ v, and u, v are only the EKF's propagation (never
-        # measured): while tilted, their error is w's (measured: a 0.15-rad roll step with the
+        # measured): while rolled, v's error is w's (measured: a 0.15-rad roll step with the
         # sway estimate 0.06 m/s off biased the heave added mass by +60 %); those windows are
         # kept out of the heave equation
-        tilt = np.maximum(np.abs(eta[:, 3]), np.abs(eta[:, 4]))
+        # (roll only: the sway estimate is the poor one; u, from thrust and the surge damping, is
+        # close, and a BlueROV2, whose pitch is not actuated, flies pitched)
+        tilt = np.abs(eta[:, 3])
         wt = np.array([tilt[a:b + 1].max() for a, b in windows])
-        keep[:, dofs.index(2)] = wt <= cfg.heave_max_tilt_rad
-        dropped = int((wt > cfg.heave_max_tilt_rad).sum())
+        keep[:, dofs.index(2)] = wt <= cfg.heave_max_roll_rad
+        dropped = int((wt > cfg.heave_max_roll_rad).sum())
         if dropped:
-            notes.append(f"{dropped} of {windows.shape[0]} windows tilted more than {cfg.heave_max_tilt_rad:g} rad: "
+            notes.append(f"{dropped} of {windows.shape[0]} windows rolled more than {cfg.heave_max_roll_rad:g} rad: "
                          "not used for heave")
     return CalibData(tg, eta, nu, f, used, windows, dofs, src, (float(tg[0]), float(tg[-1])), notes, keep)
 

@@ -267,6 +267,16 @@ def fit_corrections(data: CalibData, nominal: VehicleParams, params: list[CalPar
     values = np.clip(nom, lo, hi)
     results: dict[int, _GroupResult] = {}
     grs = groups(params, data.dofs)
+    kept = prob.keep.sum(axis=0)
+    thin: dict[int, str] = {}
+    for cols, members in grs:  # a DOF with too few windows of its own is not fitted at all
+        low = [c for c in cols if kept[c] < max(cfg.data.min_windows, 3 * len(members))]
+        if low:
+            why = (f"too few windows for the {'/'.join(names[c] for c in low)} equation "
+                   f"({int(min(kept[c] for c in low))}; need {max(cfg.data.min_windows, 3 * len(members))}): "
+                   "kept at the file's value")
+            thin.update({k: why for k in members})
+    grs = [(c, m) for c, m in grs if not any(k in thin for k in m)]
     for _sweep in range(sweeps):
         for gi, (cols, members) in enumerate(grs):
             res = _fit_group(prob, values, members, cols, params, cfg, ex)
@@ -274,6 +284,7 @@ def fit_corrections(data: CalibData, nominal: VehicleParams, params: list[CalPar
             results[gi] = res
     est: dict[str, CalEstimate] = {}
     se, notes, pinned, warnings = {}, {}, {}, []
+    notes.update(thin)
     for res in results.values():
         se.update(res.se)
         notes.update(res.notes)

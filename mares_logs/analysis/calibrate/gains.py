@@ -55,6 +55,14 @@ def fit_gains(frame, vp: VehicleParams, acfg: AnalysisConfig, s: GainConfig | No
         tr, det = res.trace, res.detection
         last = {n: _median_gamma(tr, det, j, s.batch_s) for j, n in enumerate(tr.thrusters)}
         change = {n: g for n, (g, _se, act) in last.items() if act >= s.min_active_s}
+        if s.per == "group":  # one factor per thruster group: the median of its members' γ
+            from .params import thrust_group
+
+            for grp in (0, 1):
+                members = [n for n in thrust_group(vp, grp) if n in change]
+                if members:
+                    gm = float(np.median([change[n] for n in members]))
+                    change.update({n: gm for n in members})
         if all(abs(g) < s.tolerance for g in change.values()):
             break
         for n, g in change.items():
