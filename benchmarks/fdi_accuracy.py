@@ -290,10 +290,18 @@ def main(argv=None) -> int:
     ap.add_argument("--mode", choices=["threshold", "integrated"], help="override the detector mode")
     ap.add_argument("--set", action="append", default=[], metavar="TABLE.KEY=VALUE",
                     help="override one config value, e.g. --set ekf.q_gamma_1_s=0.01")
-    ap.add_argument("--scenario", choices=["random", "hover-loss", "shallow-waves"], default="random",
+    ap.add_argument("--scenario", choices=["random", "hover-loss", "shallow-waves", "foreign"], default="random",
                     help="hover-loss: hovering at one depth with a 40-80 %% loss (the bias states' price); "
                          "shallow-waves: 0.6-0.9 m at 0.6-1 m/s in 4-8 s waves of 2-4 N, dead/reversed "
-                         "faults (the wave-affected rule's price)")
+                         "faults (the wave-affected rule's price); foreign: issue 14's suite (a different "
+                         "plant flown by a PID autopilot: dead/reversed at hover with the other thruster lightly "
+                         "loaded, ramps to dead over 20-60 s, 30/50 %% losses, 2 h healthy)")
+    ap.add_argument("--via-all", action="store_true",
+                    help="foreign: every mission through both the MCAP and the tlog path")
+    ap.add_argument("--variants", default="default",
+                    help="foreign: comma-separated analysis variants judged on the same logs: "
+                         + ", ".join(VARIANTS))
+    ap.add_argument("--markdown", action="store_true", help="foreign: print the tables as Markdown")
     ap.add_argument("--via", choices=["frame", "mcap", "tlog"], default="frame",
                     help="mcap/tlog: write each simulated log in that format and ingest it back")
     ap.add_argument("--kind", choices=KINDS,
@@ -301,8 +309,6 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    if args.quick:
-        args.n = 10
     ov: dict = {}
     if args.no_bias:
         ov.setdefault("ekf", {})["use_bias_states"] = False
@@ -314,6 +320,17 @@ def main(argv=None) -> int:
         words = ("threshold", "integrated", "abs", "hypothesis", "last", "peak", "window")
         ov.setdefault(table, {})[name] = val if val in words else json.loads(val)
     args.overrides = ov
+    if args.scenario == "foreign":
+        if args.quick:
+            args.n = 15
+        args.vias = ["mcap", "tlog"] if args.via_all else [args.via]
+        args.variants = [v.strip() for v in args.variants.split(",") if v.strip()]
+        unknown = set(args.variants) - set(VARIANTS)
+        if unknown:
+            ap.error(f"unknown variant(s) {sorted(unknown)}; known: {list(VARIANTS)}")
+        return main_foreign(args, ov)
+    if args.quick:
+        args.n = 10
     jobs = [(args.seed0 + i, f, args.config, ov, args.scenario, args.via, args.kind)
             for i in range(args.n) for f in (True, False)]
     t0 = time.perf_counter()
@@ -328,6 +345,194 @@ def main(argv=None) -> int:
         print()
     else:
         print_summary(s, time.perf_counter() - t0, args)
+    return 0
+
+
+
+# --- the foreign-plant suite (issue 14) -------------------------------------------------------
+VARIANTS = {"default": {}, "no-bias": {"ekf": {"use_bias_states": False}}}
+"""Analysis variants every foreign mission is judged with (same log): name -> config overrides."""
+
+
+def _with(acfg, ov):
+    return replace(acfg, ekf=replace(acfg.ekf, **ov.get("ekf", {})),
+                   detector=replace(acfg.detector, **ov.get("detector", {})))
+
+
+def run_foreign(args) -> dict:
+    cls, seed, cfg_path, overrides, variants, via = args
+    import _foreign
+
+    from mares_logs.estimation.fdi import run_fdi
+    from mares_logs.sim.pid_autopilot import PitchPriorityPID
+
+    vp = load_vehicle()
+    mission, truth = _foreign.make(cls, seed, vp, _foreign.load_ranges())
+    out = dict(truth)
+    try:
+        sim = simulate(mission_from_dict(mission), controller=PitchPriorityPID(vp))
+    except Exception as exc:  # the simulated vehicle blew up: counted, not hidden
+        out["sim_failed"] = f"{exc.__class__.__name__}: {exc}"
+        return out
+    frame = sim.frame
+    if via != "frame":
+        import tempfile
+
+        from mares_logs.ingest import load_input
+        from mares_logs.sim.writers import write_logs
+
+        with tempfile.TemporaryDirectory() as tmp:
+            frame = load_input(write_logs(sim, tmp, formats=(via,), stem="m")[via])
+    base = _with(load_analysis_config(cfg_path), overrides)
+    out["variants"] = {}
+    for name, ov in variants.items():
+        fdi = run_fdi(frame, vp, _with(base, ov))
+        tr, res = fdi.trace, fdi.detection
+        v = {"events": [(e.thruster, e.onset_s, e.detected_s) for e in res.events],
+             "hours": float(tr.t[-1] - tr.t[0]) / 3600, "model_mismatch": fdi.model_mismatch,
+             "model_fit_nis": fdi.model_fit.ratio}
+        if truth["faulty"]:
+            on, thr = truth["onset_s"], truth["thruster"]
+            cmd = {"stern": tr.f_stern_cmd_n, "bow": tr.f_bow_cmd_n}
+            pre = (tr.t >= on - 3.0) & (tr.t < on)
+            v["load_n"] = float(np.mean(np.abs(cmd[thr][pre])))
+            v["other_n"] = float(np.mean(np.abs(cmd["bow" if thr == "stern" else "stern"][pre])))
+            post = tr.t >= on
+            v["delta_max_post"] = float(np.nanmax(res.delta[post]))
+            v["stat_ratio_post"] = float(np.nanmax(res.statistic[post & res.decidable], initial=0.0)
+                                         / res.decision_threshold)
+            soon = post & (tr.t < on + 5.0)
+            v["undecidable_post"] = float(np.mean(res.undecidable_mask[soon])) if soon.any() else 1.0
+            why = sorted({u.reason.split(" (")[0] for u in res.undecidable if u.end_s > on and u.start_s < on + 5})
+            v["undecidable_why"] = why
+            k = int(np.searchsorted(tr.t, on + 10.0)) - 1
+            v["gamma_10s"] = tr.gamma[max(k, 0)].round(2).tolist()
+        out["variants"][name] = v
+    return out
+
+
+def summarize_foreign(results: list[dict], variant: str) -> dict:
+    ok = [r for r in results if "sim_failed" not in r]
+    healthy = [r for r in ok if r["class"] == "healthy"]
+    faulty = [r for r in ok if r["faulty"]]
+    V = [r["variants"][variant] for r in healthy]
+    s = {"healthy": {"missions": len(V), "hours": sum(v["hours"] for v in V),
+                     "false_alarms": sum(len(v["events"]) for v in V),
+                     "false_alarm_seeds": [r["seed"] for r, v in zip(healthy, V) if v["events"]]},
+         "pre_onset": {"false_alarms": 0, "hours": 0.0, "seeds": []},
+         "model_mismatch": sum(r["variants"][variant]["model_mismatch"] for r in ok),
+         "sim_failed": [(r["class"], r["seed"]) for r in results if "sim_failed" in r], "rows": {}}
+    rows: dict[str, list] = {}
+    for r in faulty:
+        v = r["variants"][variant]
+        on = r["onset_s"]
+        pre = [e for e in v["events"] if e[2] < on]
+        s["pre_onset"]["false_alarms"] += len(pre)
+        s["pre_onset"]["hours"] += on / 3600
+        if pre:
+            s["pre_onset"]["seeds"].append((r["class"], r["seed"]))
+        ev = [e for e in v["events"] if e[2] >= on]
+        if r["kind"] == "loss":
+            key, scope = f"loss {int(round(100 * r['gamma']))} %", v["load_n"] >= 2.0
+        elif r["kind"] == "gradual":
+            key, scope = "ramp to dead 20-60 s", v["load_n"] >= 0.5
+        else:
+            key, scope = r["kind"], v["load_n"] >= 0.5
+        x = {"seed": r["seed"], "scope": scope, "detected": bool(ev),
+             "identified": bool(ev) and ev[0][0] == r["thruster"], "delay": ev[0][2] - on if ev else None,
+             "load": v["load_n"], "other": v["other_n"], "surge": r["surge_mps"], "thruster": r["thruster"],
+             "delta_max": v["delta_max_post"], "stat_ratio": v["stat_ratio_post"],
+             "und": v["undecidable_post"], "why": v["undecidable_why"], "gamma_10s": v["gamma_10s"]}
+        if r["kind"] == "gradual":
+            x["ramp_s"] = r["ramp_s"]
+            x["gamma_at_det"] = min(1.0, x["delay"] / r["ramp_s"]) if ev else None
+        rows.setdefault(key, []).append(x)
+    for key in sorted(rows, key=lambda k: ("dead", "reversed", "ramp to dead 20-60 s", "loss 50 %",
+                                           "loss 30 %").index(k)):
+        xs = rows[key]
+        sc = [x for x in xs if x["scope"]]
+        det = [x for x in sc if x["detected"]]
+        idd = [x for x in det if x["identified"]]
+        d = [x["delay"] for x in idd]
+        row = {"missions": len(xs), "in_scope": len(sc), "detected": len(det), "identified": len(idd),
+               "delay_mean": float(np.mean(d)) if d else None, "delay_max": float(np.max(d)) if d else None,
+               "within_2s": sum(1 for x in idd if x["delay"] <= 2.0), "misses": [x for x in sc if not x["identified"]]}
+        if key.startswith("ramp"):
+            row["before_0.6"] = sum(1 for x in idd if x["gamma_at_det"] < 0.6)
+            g = [x["gamma_at_det"] for x in idd]
+            row["gamma_at_det_max"] = float(np.max(g)) if g else None
+            row["misses"] = [x for x in sc if not (x["identified"] and x["gamma_at_det"] < 0.6)]
+        elif key in ("dead", "reversed"):
+            row["misses"] = [x for x in sc if not (x["identified"] and x["delay"] <= 2.0)]
+        s["rows"][key] = row
+    return s
+
+
+TARGETS = {"dead": "all ≤ 2 s, mean ≤ 1 s", "reversed": "all ≤ 2 s, mean ≤ 1 s",
+           "ramp to dead 20-60 s": "all before γ = 0.6", "loss 50 %": "≥ 80 %", "loss 30 %": "≥ 50 %"}
+
+
+def _miss_text(x) -> str:
+    t = (f"seed {x['seed']} {x['thruster']} at {x['load']:.1f} N (other {x['other']:.1f} N, u {x['surge']:.1f}): "
+         + (f"detected at {x['delay']:.1f} s" + ("" if x["identified"] else " but wrong thruster")
+            if x["detected"] else "not detected")
+         + f"; δ max {x['delta_max']:.1f}, statistic max {x['stat_ratio']:.2f}× threshold"
+         + f", γ at +10 s {x['gamma_10s']}")
+    if x["und"] > 0.2:
+        t += f"; undecidable {100 * x['und']:.0f} % of the 5 s after onset ({', '.join(x['why'])})"
+    return t
+
+
+def print_foreign(s: dict, variant: str, markdown: bool = False) -> None:
+    h, p = s["healthy"], s["pre_onset"]
+    print(f"[{variant}] healthy: {h['false_alarms']} false alarms in {h['hours']:.2f} h ({h['missions']} missions) "
+          f"{h['false_alarm_seeds']}; before fault onsets: {p['false_alarms']} in {p['hours']:.2f} h {p['seeds']}; "
+          f"model-mismatch verdicts {s['model_mismatch']}"
+          + (f"; simulation failed: {s['sim_failed']}" if s["sim_failed"] else ""))
+    if markdown:
+        print("| case | missions | in scope | detected + identified | ≤ 2 s / before γ 0.6 | delay mean / max | target |")
+        print("|---|---|---|---|---|---|---|")
+    for key, r in s["rows"].items():
+        hit = r.get("before_0.6", r["within_2s"])
+        dl = f"{_f(r['delay_mean'])} / {_f(r['delay_max'])} s"
+        if markdown:
+            print(f"| {key} | {r['missions']} | {r['in_scope']} | {r['identified']}/{r['in_scope']} | "
+                  f"{hit}/{r['in_scope']} | {dl} | {TARGETS[key]} |")
+        else:
+            print(f"  {key:22} n {r['missions']:3}  in scope {r['in_scope']:3}  detected+identified "
+                  f"{r['identified']:3}/{r['in_scope']:<3} ≤2 s/before γ0.6 {hit:3}  delay {dl}"
+                  + (f"  γ at detection max {_f(r['gamma_at_det_max'])}" if "gamma_at_det_max" in r else ""))
+    for key, r in s["rows"].items():
+        for x in r["misses"]:
+            print(f"  miss [{key}] {_miss_text(x)}")
+
+
+def main_foreign(args, ov) -> int:
+    import _foreign
+
+    variants = {k: VARIANTS[k] for k in args.variants}
+    jobs = [(cls, seed, args.config, ov, variants, via) for via in args.vias
+            for cls, seed in _foreign.jobs(args.n, args.seed0, _foreign.load_ranges())]
+    t0 = time.perf_counter()
+    if args.jobs > 1:
+        with ProcessPoolExecutor(args.jobs) as ex:
+            results = list(ex.map(run_foreign, jobs, chunksize=1))
+    else:
+        results = [run_foreign(j) for j in jobs]
+    n_per = len(jobs) // len(args.vias)
+    if args.json:
+        json.dump(results, sys.stdout, indent=1, default=str)
+        print()
+        return 0
+    print(f"fdi accuracy, foreign plant + PID autopilot (benchmarks/fdi_foreign.toml): seeds {args.seed0}.., "
+          f"--n {args.n} ({n_per} missions per path), via {', '.join(args.vias)}, config "
+          f"{args.config or 'shipped analysis.toml'}{' ' + json.dumps(ov) if ov else ''} "
+          f"({time.perf_counter() - t0:.0f} s)")
+    for i, via in enumerate(args.vias):
+        part = results[i * n_per:(i + 1) * n_per]
+        for name in variants:
+            print(f"--- via {via}, analysis {name} {json.dumps(variants[name]) if variants[name] else ''}")
+            print_foreign(summarize_foreign(part, name), name, markdown=args.markdown)
     return 0
 
 

@@ -42,7 +42,7 @@ from ..vehicle.dynamics import VerticalModel
 from ..vehicle.params import VehicleParams, load_vehicle
 from .disturbances import WaveLoads, floating_depth, plant_vehicle
 from .faults import VERTICAL_THRUSTERS, FaultProfile, Healthy
-from .mission import Mission
+from .mission import Mission, PlantErrors
 from .plant import Plant
 from .sensors import QUANTA, SensorNoise, SensorPlan, sensor_plan, wrap_angle
 
@@ -177,7 +177,8 @@ def simulate(
     waves = WaveLoads(mission.waves, rng, g=pvp.rigid_body.g_m_s2)  # phases first, then noise
     n = mission.n_steps
     noise = SensorNoise.draw(plan, n, rng)
-    plant = Plant(pmdl, waves)
+    plant = Plant(pmdl, waves, deadband_n=mission.plant.thrust_deadband_n,
+                  reverse_ratio=mission.plant.thrust_reverse_ratio)
     ctrl = controller if controller is not None else default_controller(mission, vp)
     ctrl.reset()
 
@@ -412,6 +413,9 @@ def ground_truth(mission: Mission, vp: VehicleParams, pvp: VehicleParams, plan: 
             "buoyancy_delta_n": mission.plant.buoyancy_delta_n,
             "damping_scale": mission.plant.damping_scale,
             "added_mass_scale": mission.plant.added_mass_scale,
+            **{k: getattr(mission.plant, k) for k in ("cg_x_delta_m", "thruster_lag_scale", "stern_gain",
+                                                         "bow_gain", "thrust_reverse_ratio", "thrust_deadband_n")
+               if getattr(mission.plant, k) != PlantErrors.__dataclass_fields__[k].default},
             "depth_offset_m": plan.depth_offset_m,
             "depth_sensor_x_m": plan.depth_x_m,
             "depth_sensor_x_m_in_vehicle_file": vp.sensors.depth_x_m,

@@ -37,10 +37,17 @@ def plant_vehicle(nominal: VehicleParams, errors: PlantErrors,
     # M_q, M_qq, M_ww and Z_ẇ, Z_q̇, M_ẇ, M_q̇ (sway/roll/yaw ones do not move in its missions)
     damping = nominal.damping.scaled(errors.damping_scale, kinds=("linear", "quadratic"), skip_rows=(0,))
     added = nominal.added_mass.scaled(errors.added_mass_scale, kinds=("added",), skip_rows=(0,))
+    if errors.cg_x_delta_m:
+        g = rb.r_G_m
+        rb = replace(rb, r_G_m=(g[0] + errors.cg_x_delta_m, g[1], g[2]))
     sensors = nominal.sensors if depth_x_m is None else replace(
         nominal.sensors, depth_position_m=(depth_x_m, *nominal.sensors.depth_position_m[1:]))
-    return replace(nominal, rigid_body=rb, damping=damping, added_mass=added, sensors=sensors,
-                   name=nominal.name + " [plant]" if errors.any else nominal.name)
+    gains = {"stern": errors.stern_gain, "bow": errors.bow_gain}
+    thrusters = tuple(replace(t, time_constant_s=t.time_constant_s * errors.thruster_lag_scale,
+                              gain=t.gain * gains.get(t.name, 1.0)) for t in nominal.thrusters)
+    out = replace(nominal, rigid_body=rb, damping=damping, added_mass=added, sensors=sensors,
+                  name=nominal.name + " [plant]" if errors.any else nominal.name)
+    return out if thrusters == nominal.thrusters else replace(out, thrusters=thrusters)
 
 
 def submerged_fraction(z: float, diameter_m: float) -> float:

@@ -103,14 +103,38 @@ class PlantErrors:
     buoyancy_delta_n: float = 0.0  # B_plant − B_model [N], + more buoyant
     damping_scale: float = 1.0  # all heave/pitch damping coefficients × this
     added_mass_scale: float = 1.0  # heave/pitch added mass × this
+    # (added for issue 14: a plant that differs from the vehicle file the way a real vehicle does;
+    # left out of the recorded mission table at their defaults, so existing logs do not change)
+    cg_x_delta_m: float = field(default=0.0, metadata={config.OMIT_DEFAULT: True})  # CG forward of the
+    # file's [m]: a pitch trim moment W·Δx_G that the two vertical thrusters share unequally
+    thruster_lag_scale: float = field(default=1.0, metadata={config.OMIT_DEFAULT: True})  # every
+    # thruster's time constant × this
+    stern_gain: float = field(default=1.0, metadata={config.OMIT_DEFAULT: True})  # delivered force ×
+    bow_gain: float = field(default=1.0, metadata={config.OMIT_DEFAULT: True})  # this (thrust curve)
+    thrust_reverse_ratio: float = field(default=1.0, metadata={config.OMIT_DEFAULT: True})  # vertical
+    # thrusters: force in reverse (f < 0) × this (propellers are less efficient backwards)
+    thrust_deadband_n: float = field(default=0.0, metadata={config.OMIT_DEFAULT: True})  # vertical
+    # thrusters: |command| up to this gives no force; above it the force is the command
 
     def __post_init__(self):
         if self.damping_scale <= 0 or self.added_mass_scale <= 0:
             raise ValueError("plant: damping_scale and added_mass_scale must be > 0")
+        for k in ("thruster_lag_scale", "stern_gain", "bow_gain", "thrust_reverse_ratio"):
+            if not getattr(self, k) > 0:
+                raise ValueError(f"plant: {k} must be > 0")
+        if not self.thrust_deadband_n >= 0:
+            raise ValueError("plant: thrust_deadband_n must be >= 0")
+
+    @property
+    def curve(self) -> bool:
+        """The vertical thrusters' force is a nonlinear map of the command (deadband, reverse ratio)."""
+        return self.thrust_reverse_ratio != 1 or self.thrust_deadband_n != 0
 
     @property
     def any(self) -> bool:
-        return self.buoyancy_delta_n != 0 or self.damping_scale != 1 or self.added_mass_scale != 1
+        return (self.buoyancy_delta_n != 0 or self.damping_scale != 1 or self.added_mass_scale != 1
+                or self.cg_x_delta_m != 0 or self.thruster_lag_scale != 1 or self.stern_gain != 1
+                or self.bow_gain != 1 or self.curve)
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,11 @@ thruster forces follow a first-order lag of time constant τ:
     ḟ_i = (sat(f_cmd,i) − f_i) / τ            (τ = 0: f_i = sat(f_cmd,i), no lag state)
 
 A vertical thruster's effective force is f_eff,i = a_i f_i + b_i (faults.py).
+
+Thrust curve of the plant (``PlantErrors.thrust_deadband_n`` = d, ``thrust_reverse_ratio`` = ρ;
+the vehicle file has neither): the vertical thrusters' lag is driven by c(f_cmd) instead of
+f_cmd, c(f) = 0 for |f| ≤ d, f otherwise, then × ρ where f < 0. Per-thruster gains and lag
+scales are in the plant's vehicle (disturbances.plant_vehicle).
 """
 
 from __future__ import annotations
@@ -31,8 +36,10 @@ def wave_table(waves: WaveLoads | None) -> np.ndarray:
 
 
 class Plant:
-    def __init__(self, mdl: VerticalModel, waves: WaveLoads | None = None, surface: bool = True):
+    def __init__(self, mdl: VerticalModel, waves: WaveLoads | None = None, surface: bool = True,
+                 deadband_n: float = 0.0, reverse_ratio: float = 1.0):
         self.mdl = mdl
+        self.deadband_n, self.reverse_ratio = float(deadband_n), float(reverse_ratio)
         p = mdl.params
         self.P = K6.pack(mdl.six)
         self.n = len(p.thrusters)
@@ -58,6 +65,11 @@ class Plant:
             x[12 + o[k]] = s[5 + k]
             fc[o[k]] = fcmd[k]
         fa[o[2]], fb[o[2]], fa[o[3]], fb[o[3]] = aff
+        if self.deadband_n or self.reverse_ratio != 1.0:
+            for k in (2, 3):
+                f = fc[o[k]]
+                f = 0.0 if abs(f) <= self.deadband_n else f
+                fc[o[k]] = f * self.reverse_ratio if f < 0 else f
         K6.plant_rk4(x, float(t), fc, fa, fb, self.tau_lag, self.waves, self.height, float(dt), self.P, self._out)
         y = self._out
         return [float(y[2]), float(y[4]), float(y[6]), float(y[8]), float(y[10]),

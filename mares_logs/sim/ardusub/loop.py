@@ -148,6 +148,9 @@ def simulate_rov(mission: RovMission, vehicle=None, controller=None,
             raise ConfigError(f"fault on '{f.thruster}': {vp.name} has thrusters {list(names)}")
         profiles[names.index(f.thruster)] = f.profile()
 
+    if mission.plant.curve:
+        raise ValueError("plant.thrust_deadband_n / thrust_reverse_ratio are modelled by the MARES simulator "
+                         "only; the ArduSub plant has its own thrust curves")
     pvp = plant_vehicle(vp, mission.plant)
     rb = vp.rigid_body
     rho, g = rb.rho_kg_m3, rb.g_m_s2
