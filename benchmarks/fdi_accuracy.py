@@ -317,7 +317,7 @@ def main(argv=None) -> int:
     for s in args.set:
         key, val = s.split("=", 1)
         table, name = key.split(".", 1)
-        words = ("threshold", "integrated", "abs", "hypothesis", "last", "peak", "window")
+        words = ("threshold", "integrated", "abs", "hypothesis", "last", "peak", "window", "paper", "single_fault")
         ov.setdefault(table, {})[name] = val if val in words else json.loads(val)
     args.overrides = ov
     if args.scenario == "foreign":
@@ -350,7 +350,9 @@ def main(argv=None) -> int:
 
 
 # --- the foreign-plant suite (issue 14) -------------------------------------------------------
-VARIANTS = {"default": {}, "no-bias": {"ekf": {"use_bias_states": False}}}
+VARIANTS = {"default": {}, "paper-delta": {"detector": {"measure": "paper"}},
+            "paper": {"ekf": {"use_bias_states": False}, "detector": {"measure": "paper"}},
+            "no-bias": {"ekf": {"use_bias_states": False}}}
 """Analysis variants every foreign mission is judged with (same log): name -> config overrides."""
 
 

@@ -24,6 +24,7 @@ from ..config import require_non_negative, require_positive
 
 DEFAULT_ANALYSIS_FILE = "analysis.toml"
 MODES = ("threshold", "integrated")
+MEASURES = ("single_fault", "paper")  # what the decision reads: δ_H (glr.py) or the paper's δ (eq. 12)
 IDENTIFICATION = ("hypothesis", "abs")
 IDENTIFY_AT = ("last", "peak", "window")  # which estimate of an event the identification reads
 SATURATION_RULES = ("both", "any", "off")
@@ -79,6 +80,10 @@ class DetectorConfig:
     """Tuning of :func:`~mares_logs.estimation.detector.detect` (see analysis.toml)."""
 
     mode: str = "integrated"
+    # the measure the decision reads (issue 14): "single_fault" = δ_H of estimation/glr.py, the
+    # single-fault likelihood ratio with a common-mode prior σ_c; "paper" = δ of eq. 12
+    measure: str = "single_fault"
+    common_mode_sigma: float = 0.2  # σ_c of δ_H (glr.py); ∞ would be the paper's difference
     delta_threshold: float = 3.0
     integral_threshold_s: float = 0.3
     forgetting_time_s: float = 5.0
@@ -117,6 +122,10 @@ class DetectorConfig:
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {list(MODES)}, is {self.mode!r}")
+        if self.measure not in MEASURES:
+            raise ValueError(f"measure must be one of {list(MEASURES)}, is {self.measure!r}")
+        if not self.common_mode_sigma > 0:
+            raise ValueError(f"common_mode_sigma must be > 0, is {self.common_mode_sigma}")
         if self.identification not in IDENTIFICATION:
             raise ValueError(f"identification must be one of {list(IDENTIFICATION)}, "
                              f"is {self.identification!r}")

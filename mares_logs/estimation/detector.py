@@ -1,6 +1,9 @@
 """Fault decision and identification from an EKF :class:`~mares_logs.estimation.trace.Trace`.
 
-Decision (docs/method.md, paper section III and V.A), on δ of eq. 12 (:mod:`.measures`):
+Decision (docs/method.md, paper section III and V.A), on a fault measure δ compared with δ_thr:
+by default δ_H, the single-fault likelihood ratio of :mod:`.glr` (``measure = "single_fault"``,
+issue 14), or the paper's δ of eq. 12 (:mod:`.measures`, ``measure = "paper"``), which is
+always computed beside it (:attr:`DetectionResult.paper_delta`):
 
 * ``threshold`` mode: a fault is declared when δ > δ_thr;
 * ``integrated`` mode (the paper's suggestion): I(t_k) = e^{−Δt/τ_f} I(t_{k−1}) +
@@ -102,6 +105,7 @@ class FaultEvent:
     identify_at: str = "last"  # which estimate identified_s is ("last", "peak", "window")
     evidence_s: float = float("nan")  # decidable time of the event with δ > δ_thr [s]
     agreement: float = float("nan")  # share of evidence_s whose estimate points to the same thruster
+    peak_paper_delta: float = float("nan")  # the paper's δ (eq. 12) at its largest over the event
 
     @property
     def gamma(self) -> float:
@@ -127,12 +131,13 @@ class DetectionResult:
     events: list[FaultEvent]
     undecidable: list[Undecidable]
     t: np.ndarray
-    delta: np.ndarray  # δ series (eq. 12)
+    delta: np.ndarray  # the measure the decision reads (δ_H by default, eq. 12 with measure = "paper")
     statistic: np.ndarray  # δ (threshold mode) or the integral I (integrated mode)
     decision_threshold: float  # δ_thr or I_thr
     decidable: np.ndarray  # bool mask: decisions allowed at that step (after warm-up, not undecidable)
     undecidable_mask: np.ndarray  # bool mask: inside an undecidable stretch
     config: DetectorConfig = field(default_factory=DetectorConfig)
+    paper_delta: np.ndarray | None = None  # the paper's δ (eq. 12), shown beside the deciding measure
 
     @property
     def faulty(self) -> bool:
@@ -149,6 +154,9 @@ class DetectionResult:
                 "undecidable": [u.to_dict() for u in self.undecidable],
                 "undecidable_fraction": self.undecidable_fraction(),
                 "delta_max": float(np.nanmax(self.delta)) if self.delta.size else None,
+                "paper_delta_max": (float(np.nanmax(self.paper_delta)) if self.paper_delta is not None
+                                    and self.paper_delta.size else None),
+                "measure": self.config.measure,
                 "mode": self.config.mode, "delta_threshold": self.config.delta_threshold,
                 "decision_threshold": self.decision_threshold}
 
@@ -329,12 +337,25 @@ def identify(gamma: np.ndarray, p_gamma: np.ndarray, method: str = "hypothesis")
     return THRUSTERS[int(_choices(gamma, p_gamma, method))]
 
 
+def decision_measure(trace: Trace, cfg: DetectorConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(the measure the decision reads, the paper's δ of eq. 12) at every step.
+
+    The hook of :mod:`.glr` (issue 14): ``measure = "single_fault"`` decides on δ_H, the
+    single-fault likelihood ratio with a common-mode prior; ``"paper"`` on eq. 12 itself."""
+    paper = fault_measure(trace.gamma[:, 0], trace.gamma[:, 1], trace.p_gamma)
+    if cfg.measure == "paper":
+        return paper, paper
+    from .glr import single_fault_measure
+
+    return single_fault_measure(trace.gamma, trace.p_gamma, cfg.common_mode_sigma), paper
+
+
 def detect(trace: Trace, cfg: DetectorConfig | None = None, *, mode: str | None = None) -> DetectionResult:
     """Decide, identify and time faults over a whole trace (see the module docstring)."""
     cfg = cfg or DetectorConfig()
     mode = mode or cfg.mode
     t = trace.t
-    delta = fault_measure(trace.gamma[:, 0], trace.gamma[:, 1], trace.p_gamma)
+    delta, paper_delta = decision_measure(trace, cfg)
     undecidable, bad = undecidable_stretches(trace, cfg)
     decidable = ~bad & (t >= t[0] + cfg.warmup_s)
     if mode == "threshold":
@@ -397,8 +418,10 @@ def detect(trace: Trace, cfg: DetectorConfig | None = None, *, mode: str | None 
             gamma_bow=float(g[1]), gamma_bow_ci95=(float(g[1] - Z95 * sd[1]), float(g[1] + Z95 * sd[1])),
             confidence=float(conf), mode=mode, identify_at=cfg.identify_at,
             evidence_s=evidence_s, agreement=agreement,
+            peak_paper_delta=float(np.nanmax(paper_delta[seg])),
         ))
         earliest = j if j < N else N - 1
         k = j
     return DetectionResult(events=events, undecidable=undecidable, t=t, delta=delta, statistic=stat,
-                           decision_threshold=thr, decidable=decidable, undecidable_mask=bad, config=cfg)
+                           decision_threshold=thr, decidable=decidable, undecidable_mask=bad, config=cfg,
+                           paper_delta=paper_delta)

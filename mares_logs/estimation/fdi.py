@@ -190,7 +190,12 @@ def format_summary(res: FdiResult) -> str:
         if len(det.undecidable) > 10:
             lines.append(f"  … {len(det.undecidable) - 10} more (see --json)")
     dmax = float(np.nanmax(det.delta)) if det.delta.size else float("nan")
-    lines.append(f"δ max {dmax:.2f} (threshold {det.config.delta_threshold:g}, mode {det.config.mode})")
+    if det.config.measure == "paper" or det.paper_delta is None:
+        lines.append(f"δ max {dmax:.2f} (threshold {det.config.delta_threshold:g}, mode {det.config.mode})")
+    else:  # the deciding measure is δ_H (estimation/glr.py); the paper's δ (eq. 12) beside it
+        pmax = float(np.nanmax(det.paper_delta)) if det.paper_delta.size else float("nan")
+        lines.append(f"δ max {dmax:.2f} (single-fault δ_H, σ_c {det.config.common_mode_sigma:g}; paper's eq. 12 "
+                     f"δ max {pmax:.2f}; threshold {det.config.delta_threshold:g}, mode {det.config.mode})")
     n = res.nis
     state = "consistent" if n.consistent else "NOT consistent (model error or mistuned noise)"
     per = ", ".join(f"{k} {v:.2f}" for k, v in n.per_measurement.items())
