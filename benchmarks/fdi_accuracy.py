@@ -492,7 +492,8 @@ def print_foreign(s: dict, variant: str, markdown: bool = False) -> None:
           f"model-mismatch verdicts {s['model_mismatch']}"
           + (f"; simulation failed: {s['sim_failed']}" if s["sim_failed"] else ""))
     if markdown:
-        print("| case | missions | in scope | detected + identified | ≤ 2 s / before γ 0.6 | delay mean / max | target |")
+        print("| case | missions | in scope | detected + identified | ≤ 2 s / before γ 0.6 | delay mean / max "
+              "| target |")
         print("|---|---|---|---|---|---|---|")
     for key, r in s["rows"].items():
         hit = r.get("before_0.6", r["within_2s"])

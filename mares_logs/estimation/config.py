@@ -83,7 +83,7 @@ class DetectorConfig:
     # the measure the decision reads (issue 14): "single_fault" = δ_H of estimation/glr.py, the
     # single-fault likelihood ratio with a common-mode prior σ_c; "paper" = δ of eq. 12
     measure: str = "single_fault"
-    common_mode_sigma: float = 0.2  # σ_c of δ_H (glr.py); ∞ would be the paper's difference
+    common_mode_sigma: float = 0.3  # σ_c of δ_H (glr.py); ∞ would be the paper's difference
     delta_threshold: float = 3.0
     integral_threshold_s: float = 0.3
     forgetting_time_s: float = 5.0

@@ -29,9 +29,8 @@ only a loss, δ_i > 0, counts) and the measure is δ_H = max(δ_s, δ_b, 0). Lim
 * σ_c → 0 (the biases absorb every common error): δ_i → the z-score of γ_i given γ_j = 0,
   (γ_i − P_ij/P_jj γ_j) / √(P_ii − P_ij²/P_jj).
 
-σ_c sets the trade-off: how large a common γ offset a healthy vehicle may show. Measured on the
-foreign-plant suite's tuning seeds (benchmarks/fdi_accuracy.py --scenario foreign --seed0 0):
-the healthy logs' common γ offsets are covered by σ_c = 0.2 (README, FDI section).
+σ_c sets the trade-off: how large a common γ offset a healthy vehicle may show (default 0.3,
+measured in docs/method.md §2.4a and the README's FDI section).
 
 The decision on δ_H is the detector's (threshold or integrated, the same δ_thr, I_thr and τ_f);
 undecidable rules, identification and the model-mismatch verdict do not change. The paper's δ is
