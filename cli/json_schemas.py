@@ -29,7 +29,8 @@ ANY = ""  # any JSON value (often null)
 OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
     "info": ("mares-analyze info LOG --json", {
         "file": S, "size_bytes": I, "format": S, "clock": S, "notes": A, "start_time_unix_s": N,
-        "duration_s": N, "records": I, "decode": O, "partial": B, "tables": A, "mapping": S, "mapped": A,
+        "duration_s": N, "records": I, "decode": O, "partial": B, "tables": A, "channels": A, "mapping": S,
+        "mapped": A,
         "not_mapped_columns": O, "unmapped_tables": A, "unmapped_fields": O, "events": I,
         "mapping_notes": A, "dropped": O, "missing_required": A, "ingest_would": S}),
     "ingest": ("mares-analyze ingest LOG -o FRAME --json", {
@@ -40,15 +41,16 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
     "fdi": ("mares-analyze fdi LOG --json", {
         "source": S, "status": S, "verdict": S, "events": A, "undecidable": A, "undecidable_fraction": N,
         "delta_max": N, "mode": S, "delta_threshold": N, "decision_threshold": N, "nis": O, "model_fit": O,
-        "model_mismatch": B, "surge_source": S, "warnings": A, "counts": O, "duration_s": N, "config_hash": S,
-        "config": O, "trace_path": S}),
+        "model_mismatch": B, "verdict_detail": O, "surge_source": S, "warnings": A, "counts": O, "duration_s": N,
+        "config_hash": S, "config": O, "trace_path": S}),
     "fdi.any_layout": ("mares-analyze fdi LOG --json, vehicles without a stern/bow pair (one γ per thruster)", {
         "source": S, "status": S, "verdict": S, "vehicle": S, "model_mismatch": B, "mismatch_reasons": A,
-        "events": A, "gamma_median_decidable": O, "nis_ratio": N, "measurements": A, "warnings": A,
-        "duration_s": N, "config_hash": S, "trace_path": S}),
+        "events": A, "gamma_median_decidable": O, "nis_ratio": N, "nis": O, "verdict_detail": O, "measurements": A,
+        "warnings": A, "duration_s": N, "config_hash": S, "trace_path": S}),
     "simulate.replay": ("mares-analyze simulate LOG --json", {
         "source": S, "t0_s": N, "duration_s": N, "start_mode": S, "logged_mode_changes": A,
-        "injected_faults": A, "detections": A, "notes": A, "run": O, "what_if": O, "written": O}),
+        "injected_faults": A, "detections": A, "notes": A, "fdi_verdict": S, "model_fit": O, "what_if_refused": S,
+        "run": O, "what_if": O, "written": O}),
     "simulate.mission": ("mares-analyze simulate --mission NAME --json", {
         "mission": S, "fault": O, "detection": O, "switch_s": N, "window_s": A, "reading": O, "true_depth": O,
         "logged_reading_peak_to_peak_m": N, "surge_mean_mps": N, "pitch_mean_rad": N,
@@ -65,12 +67,12 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
         "config": O, "corrected_vehicle_file": S}),
     "report": ("mares-analyze report LOG --json", {
         "path": S, "name": S, "start_utc": S, "duration_s": N, "status": S, "headline": S,
-        "faulty_thrusters": A, "peak_delta": N, "threshold": N, "detail": S, "model_fit": O,
-        "model_mismatch": B, "analysis_s": N, "write_s": N}),
+        "faulty_thrusters": A, "peak_delta": N, "threshold": N, "detail": S, "model_fit": O, "config_hash": S,
+        "verdict": O, "model_mismatch": B, "analysis_s": N, "write_s": N}),
     "report.fleet": ("mares-analyze report DIR --json", {"index": S, "reports": I, "failed": I, "entries": A}),
     "view": ("mares-analyze view LOG --json", {
         "recording": S, "entities": O, "spawned": B, "analysis_skipped": S, "status": S, "headline": S,
-        "model_mismatch": B, "model_fit": O}),
+        "model_mismatch": B, "model_fit": O, "config_hash": S, "verdict": O}),
     "sample": ("mares-analyze sample NAME -o DIR --json", {
         "mission": S, "description": S, "seed": I, "duration_s": N, "control_dt_s": N, "faults": A,
         "events": A, "files": O}),
@@ -81,6 +83,38 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
         "thruster_matrix_B": A, "weight_n": N, "buoyancy_n": N, "trim_thrust_n": O,
         "unmonitored_thrusters": A}),
 }
+
+
+#: objects nested in several outputs, with their own schema file: name -> (where, keys, {list key: item keys})
+NESTED: dict[str, tuple[str, dict[str, str], dict[str, dict[str, str]]]] = {
+    "verdict": ("the FDI stage's verdict (mares_logs/estimation/verdict.py Verdict.to_dict): fdi --json "
+                "verdict_detail, report --json and view --json verdict", {
+                    "kind": S, "text": S, "stage": S, "events": A, "untrusted_events": A, "undecidable": A,
+                    "decidable_fraction": N, "min_decidable_fraction": N, "model_fit": O, "reasons": A,
+                    "delta_threshold": N, "peak_delta": N, "peak_delta_t_s": N, "faulty_thrusters": A,
+                    "thrusters": A, "vehicle": S, "gamma_median": O},
+                {"events": {"thruster": S, "candidates": A, "onset_s": N, "detected_s": N, "identified_s": N,
+                            "peak_s": N, "end_s": N, "peak_delta": N, "gamma": N, "gamma_ci95": A,
+                            "gamma_others": O, "confidence": N, "note": S},
+                 "undecidable": {"start_s": N, "end_s": N, "reason": S}}),
+}
+
+
+def _object(keys: dict[str, str]) -> dict:
+    return {"type": "object", "required": list(keys),
+            "properties": {k: ({"type": [t, "null"]} if t else {}) for k, t in keys.items()},
+            "additionalProperties": True}
+
+
+def nested_schema(name: str) -> dict:
+    where, keys, items = NESTED[name]
+    out = {"$schema": "https://json-schema.org/draft/2020-12/schema", "$id": f"mares-analyze.{name}.schema.json",
+           "title": where, **_object(keys)}
+    out["properties"]["kind"] = {"enum": ["fault", "model_mismatch", "no_fault", "undecidable", "not_analysed"]}
+    for k, sub in items.items():
+        out["properties"][k] = {"type": "array", "items": _object(sub)}
+    out["properties"]["untrusted_events"] = {"type": "array", "items": _object(items["events"])}
+    return out
 
 
 def schema(name: str) -> dict:
@@ -101,7 +135,8 @@ def schema(name: str) -> dict:
 
 
 def render(name: str) -> str:
-    return json.dumps(schema(name), indent=2, ensure_ascii=False) + "\n"
+    obj = nested_schema(name) if name in NESTED else schema(name)
+    return json.dumps(obj, indent=2, ensure_ascii=False) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dir", type=Path, default=SCHEMA_DIR, help=f"schema folder (default: {SCHEMA_DIR})")
     args = ap.parse_args(argv)
     stale = []
-    for name in OUTPUTS:
+    for name in [*OUTPUTS, *NESTED]:
         path = args.dir / f"{name}.schema.json"
         if args.write:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -31,7 +31,7 @@ from ..outputs import write_text
 from . import templates
 from .summary import fmt_duration
 
-LOG_SUFFIXES = (".mcap", ".tlog", ".bin", ".parquet")
+LOG_SUFFIXES = (".mcap", ".tlog", ".bin", ".parquet", ".bag", ".db3", ".ulg")
 INDEX_NAME = "index.html"
 INDEX_CSS = """
 table.fleet { width: 100%; font-size: 13px; }
@@ -194,11 +194,8 @@ def _fmt(v: Any, fmt: str) -> tuple[str, str]:
 
 
 def _detail(s: dict[str, Any]) -> str:
-    """The headline without the status word the column already shows in bold."""
+    """The verdict's text (the same line fdi, the report and --json show), then why."""
     head = s.get("headline", "")
-    word = _STATUS_TEXT.get(s.get("status", ""), "")
-    if word and head.upper().startswith(word.upper() + ":"):
-        head = head[len(word) + 1:].strip()
     detail = s.get("detail", "")
     if detail:
         head += f" ({detail[:160]}{'…' if len(detail) > 160 else ''})"
