@@ -98,8 +98,14 @@ def test_detects_identifies_and_times_a_step_fault():
     assert e.thruster == "stern" and 20.0 <= e.detected_s < 21.5
     assert 20.0 <= e.onset_s <= e.detected_s
     assert e.gamma_stern == pytest.approx(1.0) and e.gamma_stern_ci95[0] < 1.0 < e.gamma_stern_ci95[1]
-    assert e.peak_delta == pytest.approx(1.0 / math.sqrt(0.02))
+    # the paper's δ (eq. 12) beside the deciding δ_H (glr.py): with γ = [1, 0], P = 0.01 I, σ_c = 0.3
+    assert e.peak_paper_delta == pytest.approx(1.0 / math.sqrt(0.02))
+    S = np.diag([0.01, 0.01]) + 0.09
+    Si = np.linalg.inv(S)
+    assert e.peak_delta == pytest.approx((Si @ [1.0, 0.0])[0] / math.sqrt(Si[0, 0]))
     assert e.confidence > 0.99
+    paper = detect(synthetic_trace(t, g, pg), DetectorConfig(measure="paper")).events[0]
+    assert paper.thruster == "stern" and paper.peak_delta == pytest.approx(1.0 / math.sqrt(0.02))
 
 
 def test_identification_rules():
