@@ -175,7 +175,9 @@ def test_what_if_is_refused_on_events_the_fdi_stage_does_not_trust(vp, tmp_path,
     from mares_logs.ingest import load_input
 
     strict = tmp_path / "strict.toml"
-    strict.write_text("[detector]\nmax_nis_ratio = 1.05\n")
+    # the log's pre-event NIS/dof is 1.03 (before issue 14's δ_H the onset was estimated 0.3 s late and
+    # the fault's own transient raised it to 1.18): a limit just under it
+    strict.write_text("[detector]\nmax_nis_ratio = 1.01\n")
     log = SAMPLE.with_name("bow_fault_hover.mcap")
     r = replay(load_input(log), vp, "as_recorded", what_if=True, analysis=load_analysis_config(strict))
     assert r.inputs.verdict.kind == "model_mismatch" and r.inputs.verdict.untrusted_events
