@@ -2,7 +2,7 @@
 "Exit codes") on the shipped samples: bow_fault_hover is a FAULT, healthy_dive is no fault.
 
 Model mismatch and undecidable are produced with the stage's own rules: a stricter
-``max_nis_ratio`` than the sample's pre-fault NIS/dof (≈ 1.2), and an idle force no command
+``max_nis_ratio`` than the sample's pre-fault NIS/dof (1.03), and an idle force no command
 reaches (every stretch idle)."""
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def _run(argv):
 @pytest.fixture(scope="module")
 def configs(tmp_path_factory):
     d = tmp_path_factory.mktemp("fail_on")
-    (d / "strict.toml").write_text("[detector]\nmax_nis_ratio = 1.05\n")
+    (d / "strict.toml").write_text("[detector]\nmax_nis_ratio = 1.01\n")
     (d / "idle.toml").write_text("[detector]\nidle_force_n = 1000.0\n")
     return {"strict": str(d / "strict.toml"), "idle": str(d / "idle.toml")}
 

@@ -91,10 +91,10 @@ def test_fleet_index_shows_both_verdicts(fleet):
 
 @pytest.fixture(scope="module")
 def strict(tmp_path_factory):
-    """The sample log with max_nis_ratio set below its measured pre-fault NIS/dof (≈ 1.16)."""
+    """The sample log with max_nis_ratio set below its measured pre-fault NIS/dof (1.03)."""
     d = tmp_path_factory.mktemp("strict")
     cfg = d / "strict.toml"
-    cfg.write_text("[detector]\nmax_nis_ratio = 1.05\n")
+    cfg.write_text("[detector]\nmax_nis_ratio = 1.01\n")
     return cfg, analyze_log(SAMPLE, analysis=cfg)
 
 
@@ -103,7 +103,7 @@ def test_report_inputs_carry_the_stage_result(strict):
     assert inputs.fdi is not None and inputs.fdi.model_mismatch
     assert inputs.verdict is inputs.fdi.verdict  # the report renders the stage's own verdict
     fit = inputs.verdict.model_fit
-    assert fit.mismatch and fit.nis_ratio == inputs.fdi.model_fit.ratio and fit.limit == 1.05
+    assert fit.mismatch and fit.nis_ratio == inputs.fdi.model_fit.ratio and fit.limit == 1.01
     assert inputs.fdi.nis_mismatch and inputs.fdi.implausible_events == []  # the NIS reason alone: γ_b ≈ 2
     assert len(inputs.verdict.reasons) == 1 and "mean NIS/dof" in inputs.verdict.reasons[0]
     assert fit.scope == "before the first event"
@@ -116,7 +116,7 @@ def test_report_of_inputs_shows_the_stage_verdict(strict, tmp_path):
     assert summ.status == "model_mismatch" and summ.faulty_thrusters == []
     assert summ.model_fit["ratio"] == inputs.fdi.model_fit.ratio
     box = _verdict_section((tmp_path / "r.html").read_text())
-    assert "(before the first event, " in box and "model mismatch above 1.05" in box
+    assert "(before the first event, " in box and "model mismatch above 1.01" in box
     assert "Reason: mean NIS/dof" in box and "push harder" not in box
 
 
@@ -147,7 +147,7 @@ def test_report_and_view_json_carry_the_verdict(strict, tmp_path, capsys):
                  "--quiet"])
     rep = json.loads(capsys.readouterr().out)
     assert code == 0 and rep["status"] == "model_mismatch" and rep["model_mismatch"] is True
-    assert rep["faulty_thrusters"] == [] and rep["model_fit"]["limit"] == 1.05
+    assert rep["faulty_thrusters"] == [] and rep["model_fit"]["limit"] == 1.01
     code = main(["view", str(SAMPLE), "--config", str(cfg), "-o", str(tmp_path / "v.rrd"), "--json"])
     view = json.loads(capsys.readouterr().out)
     assert code == 0 and view["status"] == "model_mismatch" and view["headline"] == rep["headline"]
