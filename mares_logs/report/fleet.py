@@ -1,11 +1,12 @@
-"""Many logs: one report per log plus an index page (``index.html``).
+"""Many logs: one report per log, the Parquet results dataset, and an index page (``index.html``).
 
-Each log goes through :func:`mares_logs.report.pipeline.analyze_log` and
-:func:`mares_logs.report.html.write_report` in its own worker process
-(``concurrent.futures.ProcessPoolExecutor``, ``jobs`` workers, default all cores). A log
-that cannot be read is listed in the index with its one-line error; the others still get
-their reports. The index is a sortable table (inline script, no external JS): log, start
-date, duration, verdict, faulty thruster, peak δ, each row linking to its report. A log on
+:func:`write_fleet` runs every log as one task of the fleet engine (:mod:`mares_logs.fleet.engine`:
+a local Dask cluster, an existing one, or this process), gathered as they finish; a log that
+cannot be read is listed in the index with its one-line error and gets an error row in the
+dataset; the others still get their reports. Logs unchanged since the last run (same bytes,
+same options) are not analysed again. The index is a sortable table (inline script, no external
+JS): log, start date, duration, verdict, faulty thruster, peak δ, each row linking to its report,
+then the γ trends per thruster across the dives (:mod:`mares_logs.fleet.trends`). A log on
 which the filter does not fit (the FDI stage's model mismatch) reads "model mismatch", never
 "FAULT", and names no faulty thruster.
 """
@@ -14,11 +15,9 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import os
 import re
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from html import escape
 from pathlib import Path
@@ -51,6 +50,8 @@ class FleetEntry:
     summary: dict[str, Any] = field(default_factory=dict)
     error: str = ""
     seconds: float = 0.0
+    log_hash: str = ""
+    cached: bool = False  # unchanged since the last run into the same folder: not analysed again
 
     @property
     def ok(self) -> bool:
@@ -64,6 +65,10 @@ class FleetEntry:
 class FleetResult:
     index: str
     entries: list[FleetEntry]
+    results: str = ""  # the Parquet results dataset (folder)
+    engine: dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+    trends: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def failed(self) -> list[FleetEntry]:
@@ -71,7 +76,10 @@ class FleetResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"index": self.index, "reports": sum(e.ok for e in self.entries),
-                "failed": len(self.failed), "entries": [e.to_dict() for e in self.entries]}
+                "failed": len(self.failed), "unchanged": sum(e.cached for e in self.entries),
+                "results": self.results, "engine": self.engine, "wall_s": self.wall_s,
+                "trend_warnings": sum(bool(t.get("warning")) for t in self.trends),
+                "entries": [e.to_dict() for e in self.entries]}
 
 
 def find_logs(directory: str | Path) -> list[Path]:
@@ -121,63 +129,101 @@ def _href(name: str) -> str:
     return "./" + quote(name)
 
 
-def _one(log: str, out: str, opts: dict[str, Any]) -> FleetEntry:
-    """Worker: analyse one log and write its report; errors become the entry's one line."""
-    from .html import write_report
-    from .pipeline import analyze_log
-
-    t0 = time.perf_counter()
-    entry = FleetEntry(log=log, report=Path(out).name)
-    try:
-        inputs = analyze_log(log, **opts)
-        entry.summary = write_report(inputs, out, plotly_src=templates.PLOTLY_FILE).to_dict()
-    except MaresError as exc:
-        entry.error, entry.report = str(exc), ""
-    except Exception as exc:  # a bug in a stage must not stop the other logs
-        entry.error, entry.report = f"internal error: {exc.__class__.__name__}: {exc}", ""
-    entry.seconds = time.perf_counter() - t0
-    return entry
-
-
 def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | Path | None = None,
-                jobs: int | None = None, on_done: Callable[[FleetEntry], None] | None = None,
+                jobs: int | None = None, scheduler: str | None = None, client: Any = None, reports: bool = True,
+                on_done: Callable[[FleetEntry], None] | None = None, on_start: Callable[[Any], None] | None = None,
                 **opts: Any) -> FleetResult:
-    """Write a report per log into ``out_dir`` and ``out_dir/index.html``.
+    """Analyse every log, write a report per log, ``out_dir/results`` (the Parquet results
+    dataset), the cache ``out_dir/cache`` and ``out_dir/index.html`` (mares_logs.fleet.engine).
 
-    ``jobs``: worker processes (default ``os.cpu_count()``; 1 runs in this process).
-    ``opts`` go to :func:`~mares_logs.report.pipeline.analyze_log` (vehicle, analysis, mapping).
-    ``on_done(entry)`` is called as each log finishes (progress bars). The reports share one
-    plotly.js (``out_dir/plotly.min.js``) instead of inlining 4.8 MB each: keep it beside them
-    when moving the folder.
+    ``logs``: paths or fsspec URLs. ``jobs``: workers of the local Dask cluster (default all
+    cores; 1 runs in this process); ``scheduler``: the address of an existing Dask cluster;
+    ``client``: a ``distributed.Client`` to use. ``reports=False``: no HTML per log (the dataset
+    and the index only). ``opts`` go to :func:`~mares_logs.pipeline.run_pipeline` (vehicle,
+    analysis, mapping, ...; ``report_settings``). A log whose bytes and options are unchanged
+    since the last run into ``out_dir`` is not analysed again. ``on_done(entry)`` is called as
+    each log finishes (progress bars); ``on_start(engine)`` once the engine is up. The reports
+    share one plotly.js (``out_dir/plotly.min.js``): keep it beside them when moving the folder.
     """
-    logs = [Path(p) for p in logs]
+    from ..fleet import engine as eng
+    from ..fleet.results import write_results
+    from ..fleet.trends import trends_from_rows, trends_section
+
+    logs = [str(p) for p in logs]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    root = Path(root) if root is not None else (logs[0].parent if logs else out_dir)
-    jobs = max(1, jobs or os.cpu_count() or 1)
-    tasks = [(str(p), str(out_dir / name)) for p, name in zip(logs, report_names(logs, root))]
-    if tasks:
+    root_s = str(root) if root is not None else (str(Path(logs[0]).parent) if logs else str(out_dir))
+    names = report_names([Path(p) for p in logs], Path(root_s))
+    rhash = eng.run_hash(opts)
+    old = eng.load_manifest(out_dir)
+    manifest: dict[str, Any] = {}
+    tasks = []
+    for log, name in zip(logs, names):
+        m = old.get(eng.log_key(log))
+        fresh = (m and m.get("status") == "done" and m.get("run_hash") == rhash and m.get("reports") == reports
+                 and (not reports or (out_dir / name).is_file()))
+        tasks.append((log, m["log_hash"] if fresh else ""))
+    if tasks and reports:
         templates.write_plotly_js(out_dir)  # one copy for all reports (they sit beside it)
+    name_of = dict(zip(logs, names))
     entries: list[FleetEntry] = []
-    if jobs == 1 or len(tasks) <= 1:
-        for log, out in tasks:
-            e = _one(log, out, opts)
-            entries.append(e)
-            if on_done:
-                on_done(e)
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(tasks))) as pool:
-            futures = [pool.submit(_one, log, out, opts) for log, out in tasks]
-            for fut in as_completed(futures):
-                e = fut.result()
-                entries.append(e)
-                if on_done:
-                    on_done(e)
-    order = {str(p): i for i, p in enumerate(logs)}
+    rows: list[dict[str, Any]] = []
+    stats_dir = out_dir / eng.CACHE_DIR / eng.STATS_DIR
+
+    def take(r: dict[str, Any]) -> None:
+        log, key = r["log"], eng.log_key(r["log"])
+        if r["status"] == "unchanged":
+            m = old[key]
+            e = FleetEntry(**m["entry"])
+            e.cached = True
+            rows.extend(m["rows"])
+            manifest[key] = m
+        elif r["status"] == "done":
+            name = name_of[log]
+            if reports:
+                (out_dir / name).write_bytes(r["html"])
+            stats = ""
+            if r.get("stats") is not None:
+                stats_dir.mkdir(parents=True, exist_ok=True)
+                (stats_dir / f"{key}.npz").write_bytes(r["stats"])
+                stats = f"{eng.STATS_DIR}/{key}.npz"
+            summ = dict(r["summary"])
+            summ["path"] = str(out_dir / name) if reports else ""
+            e = FleetEntry(log=log, report=name if reports else "", summary=summ, seconds=r["seconds"],
+                           log_hash=r["log_hash"])
+            rows.extend(r["rows"])
+            manifest[key] = {"log": log, "log_hash": r["log_hash"], "run_hash": rhash, "status": "done",
+                             "reports": reports, "stats": stats, "entry": e.to_dict(), "rows": r["rows"]}
+        else:
+            e = FleetEntry(log=log, error=r["error"] or "unknown error", seconds=r.get("seconds", 0.0),
+                           log_hash=r.get("log_hash", ""))
+            rows.extend(r["rows"])
+            manifest[key] = {"log": log, "log_hash": e.log_hash, "run_hash": rhash, "status": "error",
+                             "reports": reports, "stats": "", "entry": e.to_dict(), "rows": r["rows"]}
+        entries.append(e)
+        if on_done:
+            on_done(e)
+
+    todo = sum(not c for _, c in tasks)
+    engine = eng.start_engine(jobs, todo, scheduler, client)
+    if on_start:
+        on_start(engine)
+    t0 = time.perf_counter()
+    try:
+        eng.run_tasks(engine, tasks, opts, rhash, reports, take)
+    finally:
+        engine.close()
+    wall = time.perf_counter() - t0
+    eng.save_manifest(out_dir, manifest, {"run_hash": rhash})
+    results = write_results(rows, out_dir)
+    order = {p: i for i, p in enumerate(logs)}
     entries.sort(key=lambda e: order[e.log])
+    trends = trends_from_rows(rows)
     index = out_dir / INDEX_NAME
-    write_text(index, render_index(entries, root), protect=logs, what="fleet index")
-    return FleetResult(index=str(index), entries=entries)
+    write_text(index, render_index(entries, root_s, trends_html=trends_section(trends)),
+               protect=[Path(p) for p in logs if "://" not in p], what="fleet index")
+    return FleetResult(index=str(index), entries=entries, results=str(results), engine=engine.to_dict(),
+                       wall_s=wall, trends=[t.to_dict() for t in trends])
 
 
 # -- the index page -----------------------------------------------------------------------
@@ -202,7 +248,7 @@ def _detail(s: dict[str, Any]) -> str:
     return head
 
 
-def render_index(entries: list[FleetEntry], root: Path) -> str:
+def render_index(entries: list[FleetEntry], root: str | Path, trends_html: str = "") -> str:
     ok = [e for e in entries if e.ok]
     bad = [e for e in entries if not e.ok]
     counts: dict[str, int] = {}
@@ -212,11 +258,13 @@ def render_index(entries: list[FleetEntry], root: Path) -> str:
     for e in ok:
         s = e.summary
         name = Path(e.log).relative_to(root) if Path(e.log).is_relative_to(root) else Path(e.log).name
+        link = (f"<a href='{escape(_href(e.report))}'>{escape(str(name))}</a>" if e.report
+                else escape(str(name)))
         peak, peak_key = _fmt(s.get("peak_delta"), ".2f")
         dur = s.get("duration_s", float("nan"))
         rows.append(
             f"<tr class='st-{escape(s['status'])}'>"
-            f"<td><a href='{escape(_href(e.report))}'>{escape(str(name))}</a></td>"
+            f"<td>{link}</td>"
             f"<td>{escape(s.get('start_utc') or '—')}</td>"
             f"<td data-sort='{dur!r}'>{escape(fmt_duration(dur))}</td>"
             f"<td data-sort='{escape(s['status'])}'>"
@@ -239,7 +287,7 @@ def render_index(entries: list[FleetEntry], root: Path) -> str:
     written = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     body = (f"<section class='part' id='summary'><p><b>{len(entries)}</b> logs: {tally or 'no reports'}"
             f"{f', {len(bad)} could not be read' if bad else ''}. Click a column title to sort.</p>"
-            f"{table}</section>{failed}")
+            f"{table}</section>{trends_html}{failed}")
     header = (f"<h1>Fleet index: {escape(str(root))}</h1>"
               f"<span class='sub'>written {escape(written)} · mares-logs {escape(__version__)}</span>")
     css = f"<style>{INDEX_CSS}</style>"
