@@ -55,7 +55,13 @@ def register(sub) -> argparse.ArgumentParser:
                    help="report file for one log (default: LOGNAME.html in the current folder); output "
                         "folder for a folder of logs (default: ./reports)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
-                   help="worker processes for a folder of logs (default: all cores)")
+                   help="workers of the local Dask cluster for a folder of logs (default: all cores; 1: no "
+                        "cluster, one log after the other in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run a folder's logs on this existing Dask cluster (e.g. tcp://host:8786); its workers "
+                        "must be able to read the logs (a shared folder or an fsspec URL such as s3://…)")
+    p.add_argument("--no-reports", action="store_true",
+                   help="for a folder: no HTML report per log, only the results dataset and the index")
     p.add_argument("--compare", action="store_true",
                    help="also replay the dive on the vehicle model (as recorded, and reconfigured at the "
                         "detected fault) and show simulated versus recorded")
@@ -102,9 +108,10 @@ def _one(args, path: Path) -> int:
 
 
 def _many(args, root: Path) -> int:
-    from mares_logs.report.fleet import find_logs, write_fleet
+    from mares_logs.fleet.engine import list_logs
+    from mares_logs.report.fleet import write_fleet
 
-    logs = find_logs(root)
+    logs = list_logs(root)
     if not logs:
         raise InputError(f"{root}: no logs found (.mcap, .tlog, .bin, .parquet)")
     out = Path(args.output) if args.output else Path.cwd() / "reports"
@@ -120,7 +127,8 @@ def _many(args, root: Path) -> int:
             bar.set_postfix_str(Path(entry.log).name[:30])
 
     try:
-        res = write_fleet(logs, out, root=root, jobs=args.jobs, on_done=done, **_opts(args))
+        res = write_fleet(logs, out, root=root, jobs=args.jobs, scheduler=args.scheduler,
+                          reports=not args.no_reports, on_done=done, **_opts(args))
     finally:
         if bar is not None:
             bar.close()
@@ -130,17 +138,28 @@ def _many(args, root: Path) -> int:
         for e in res.entries:
             line = e.summary.get("headline", "") if e.ok else f"could not be read: {e.error}"
             print(f"{Path(e.log).name}: {line}")
-        print(f"wrote {res.index} ({len(res.entries) - len(res.failed)} reports, {len(res.failed)} failed)")
+        for t in res.trends:
+            if t["warning"]:
+                print(f"WARNING: {t['warning']}")
+        unchanged = sum(e.cached for e in res.entries)
+        eng = res.engine
+        where = {"serial": "in this process", "local": f"on a local Dask cluster of {eng.get('workers')} workers",
+                 "scheduler": f"on the Dask cluster {eng.get('address')}"}.get(eng.get("kind"), "")
+        print(f"wrote {res.index} and {res.results} ({len(res.entries) - len(res.failed)} analysed, "
+              f"{unchanged} unchanged since the last run, {len(res.failed)} failed; {where}, {res.wall_s:.1f} s)")
     gate = fail_on_code(args, [e.summary.get("status", "") for e in res.entries if e.ok])
     return gate or (2 if res.failed else 0)
 
 
 def run(args) -> int:
+    from mares_logs.fleet.engine import is_url
     from mares_logs.paths import check_input_file
 
-    path = check_input_file(args.log, allow_dir=True, what="log file")
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs}: must be at least 1")
+    if is_url(args.log):  # a folder of logs behind an fsspec URL (file://, s3://, memory://, ...)
+        return _many(args, args.log)
+    path = check_input_file(args.log, allow_dir=True, what="log file")
     from mares_logs.ingest.registry import folder_decoder
 
     # a ROS 2 bag folder or a folder of CSV tables is one log; any other folder is a fleet

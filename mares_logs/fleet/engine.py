@@ -54,12 +54,11 @@ def list_logs(source: str | Path) -> list[str]:
         found = fs.find(root)
     except Exception as exc:  # noqa: BLE001 - any backend's error, as one line
         raise InputError(f"{source}: cannot list ({exc.__class__.__name__}: {exc})") from None
-    proto = str(source).split("://", 1)[0]
     out = []
     for p in found:
         rel = p[len(root):].lstrip("/") if p.startswith(root) else p
         if Path(p).suffix.lower() in LOG_SUFFIXES and not any(x.startswith(".") for x in rel.split("/")):
-            out.append(p if "://" in p else f"{proto}://{p}")
+            out.append(p if "://" in p else fs.unstrip_protocol(p))
     return sorted(out)
 
 
@@ -190,8 +189,10 @@ class Engine:
         return {"kind": self.kind, "workers": self.workers, "address": self.address}
 
 
-def start_engine(jobs: int | None, n_tasks: int, scheduler: str | None = None, client: Any = None) -> Engine:
-    """The engine for ``n_tasks`` logs (see the module docstring)."""
+def start_engine(jobs: int | None, n_tasks: int, scheduler: str | None = None, client: Any = None,
+                 force_cluster: bool = False) -> Engine:
+    """The engine for ``n_tasks`` logs (see the module docstring; ``force_cluster``: a local
+    cluster even for one worker or one log, as the benchmark measures it)."""
     if client is not None:
         return Engine("scheduler", len(client.scheduler_info().get("workers", {})), str(client.scheduler.address),
                       client)
@@ -204,11 +205,11 @@ def start_engine(jobs: int | None, n_tasks: int, scheduler: str | None = None, c
             raise InputError(f"--scheduler {scheduler}: cannot connect ({exc.__class__.__name__}: {exc})") from None
         return Engine("scheduler", len(c.scheduler_info().get("workers", {})), scheduler, c)
     jobs = max(1, jobs or os.cpu_count() or 1)
-    if jobs == 1 or n_tasks <= 1:
+    if (jobs == 1 or n_tasks <= 1) and not force_cluster:
         return Engine("serial", 1)
     from distributed import Client, LocalCluster
 
-    n = min(jobs, n_tasks)
+    n = max(1, min(jobs, n_tasks))
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1",
                            silence_logs=logging.ERROR)
     return Engine("local", n, cluster.scheduler_address, Client(cluster), cluster)

@@ -195,11 +195,13 @@ def trends_section(trends: list[Trend]) -> str:
             to = "—"
         else:
             hi = t.dives_to_limit_range[1]
-            to = f"{t.dives_to_limit:.0f} ({t.dives_to_limit_range[0]:.0f}–{'∞' if not math.isfinite(hi) else f'{hi:.0f}'})"
+            hi_s = "∞" if not math.isfinite(hi) else f"{hi:.0f}"
+            to = f"{t.dives_to_limit:.0f} ({t.dives_to_limit_range[0]:.0f}–{hi_s})"
         cls = " class='st-fault'" if t.warning else ""
+        note = f"<b>{escape(t.warning)}</b>" if t.warning else escape(t.note or "no trend")
         rows.append(f"<tr{cls}><td>{escape(t.vehicle)}</td><td>{escape(t.thruster)}</td><td>{t.dives}</td>"
                     f"<td>{escape(last)}</td><td>{escape(slope)}</td><td>{escape(to)}</td>"
-                    f"<td>{'<b>' + escape(t.warning) + '</b>' if t.warning else escape(t.note or 'no trend')}</td></tr>")
+                    f"<td>{note}</td></tr>")
     n_warn = sum(bool(t.warning) for t in trends)
     return ("<section class='part' id='trends'><h2 class='sec'>γ trends per thruster "
             f"({n_warn} warning{'s' if n_warn != 1 else ''})</h2>"

@@ -25,7 +25,7 @@ from typing import Any
 from urllib.parse import quote
 
 from .. import __version__
-from ..errors import InputError, MaresError
+from ..errors import InputError
 from ..outputs import write_text
 from . import templates
 from .summary import fmt_duration
@@ -132,7 +132,7 @@ def _href(name: str) -> str:
 def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | Path | None = None,
                 jobs: int | None = None, scheduler: str | None = None, client: Any = None, reports: bool = True,
                 on_done: Callable[[FleetEntry], None] | None = None, on_start: Callable[[Any], None] | None = None,
-                **opts: Any) -> FleetResult:
+                force_cluster: bool = False, **opts: Any) -> FleetResult:
     """Analyse every log, write a report per log, ``out_dir/results`` (the Parquet results
     dataset), the cache ``out_dir/cache`` and ``out_dir/index.html`` (mares_logs.fleet.engine).
 
@@ -205,7 +205,7 @@ def write_fleet(logs: Iterable[str | Path], out_dir: str | Path, *, root: str | 
             on_done(e)
 
     todo = sum(not c for _, c in tasks)
-    engine = eng.start_engine(jobs, todo, scheduler, client)
+    engine = eng.start_engine(jobs, todo, scheduler, client, force_cluster)
     if on_start:
         on_start(engine)
     t0 = time.perf_counter()
