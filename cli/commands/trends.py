@@ -53,9 +53,10 @@ def run(args) -> int:
     write_text(page, trends_page(trends, f"γ trends: {out}", plotly_src=plotly), what="trend page")
     warnings = [t for t in trends if t.warning]
     if args.json:
-        print_json({"results": str(out / "results"), "page": str(page), "limit": cfg.gamma_limit,
-                    "dives": int(df["log"].nunique()), "warnings": [t.warning for t in warnings],
-                    "trends": [t.to_dict() for t in trends]}, "trends")
+        body = {"results": str(out / "results"), "page": str(page), "limit": cfg.gamma_limit,
+                "dives": int(df["log"].nunique()), "warnings": [t.warning for t in warnings],
+                "trends": [t.to_dict() for t in trends]}
+        print_json(body, "trends")
     else:
         for t in trends:
             if t.note:
