@@ -171,8 +171,10 @@ def test_thresholds_meet_the_false_alarm_rate_on_held_out_healthy_dives(tmp_path
     from mares_logs.fleet.thresholds import achieved_rate
     from mares_logs.vehicle import load_vehicle
 
+    # 48 + 48 dives: the dives differ (random plant and mission per seed), and with 24 + 24 the
+    # held-out rate of the δ_H statistic varied by about 2x between the two sets alone
     d = tmp_path / "healthy"
-    for i in range(24):
+    for i in range(48):
         write_dive(d / f"h{i:02d}.parquet", 3000 + i, 120.0)
     out = tmp_path / "out"
     write_fleet(_logs(d), out, root=d, jobs=1, reports=False)
@@ -182,14 +184,14 @@ def test_thresholds_meet_the_false_alarm_rate_on_held_out_healthy_dives(tmp_path
                  "-o", str(cfg), "--json"]) == 0
     res = json.loads(capsys.readouterr().out)
     cal = res["calibration"]
-    assert cal["dives"] + sum(cal["skipped"].values()) == 24 and cal["dives"] >= 20 and cal["blocks"] >= 70
+    assert cal["dives"] + sum(cal["skipped"].values()) == 48 and cal["dives"] >= 40 and cal["blocks"] >= 140
     acfg = load_analysis_config(cfg)
     assert acfg.detector.delta_threshold == pytest.approx(cal["threshold"])
     assert acfg.detector.delta_threshold < cal["base_threshold"]  # these dives are far quieter than the default
     base = load_analysis_config(None)
     assert acfg.ekf == base.ekf and acfg.detector.mode == base.detector.mode
     assert res["delay"]["calibrated"]["faults"] == 2
-    held = [simulate_dive(4000 + i, 120.0) for i in range(24)]
+    held = [simulate_dive(4000 + i, 120.0) for i in range(48)]
     alarms, hours = achieved_rate(held, load_vehicle(None), acfg)
     rate = alarms / hours
     assert target / 2 <= rate <= target * 2, (alarms, hours)
