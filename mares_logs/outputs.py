@@ -14,6 +14,9 @@ shorthands :func:`atomic_open`, :func:`write_text`, :func:`write_bytes`):
 * an ``OSError`` while writing (no space, read-only folder, permission) is an
   ``OutputError`` naming the target, not an internal error.
 
+:func:`output_format` checks an output path's extension, and :func:`check_command_outputs` the
+CLI's output options against its inputs, before a command reads its log.
+
 Replacing a symlink target replaces the link, never the file it points to.
 """
 
@@ -57,6 +60,21 @@ def refuse_inputs(out: PathLike, inputs: Iterable[PathLike | None], what: str = 
             continue
         if same_file(out, inp):
             raise OutputError(f"{out}: refusing to write the {what} onto the input file {inp}")
+
+
+def output_format(path: PathLike, allowed: Iterable[str], what: str = "") -> str:
+    """The output format of ``path`` by its extension (``allowed``: ".parquet", ".toml", ...,
+    lower case), without the dot; any other extension is an :class:`OutputError` naming the
+    path, ``what`` it is (e.g. "rerun recording") and the extensions expected. The CLI calls it
+    before reading the log, so a wrong ``-o`` costs nothing (never a file of one format under
+    another's name)."""
+    allowed = tuple(allowed)
+    suffix = Path(path).suffix.lower()
+    if suffix not in allowed:
+        kind = f" for the {what}" if what else ""
+        raise OutputError(f"{path}: unknown output extension '{suffix or '(none)'}'{kind}; "
+                          f"use {' or '.join(allowed)}")
+    return suffix[1:]
 
 
 def _umask_mode() -> int:

@@ -129,6 +129,11 @@ def _vehicle_name(args, frame) -> str:
 
 
 def run(args) -> int:
+    if args.output:  # a vehicle file, refused before anything is read
+        from mares_logs.outputs import output_format
+
+        output_format(args.output, (".toml",), "calibrated vehicle file" if args.fit_vehicle
+                      else "corrected vehicle file")
     if args.fit_vehicle:
         return run_fit_vehicle(args)
     if args.span or args.cross_validate:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import textwrap
@@ -52,7 +53,8 @@ def register(sub) -> argparse.ArgumentParser:
                    help="a vehicle log (MCAP, .tlog, .bin, .bag, .db3, .ulg, .csv; a ROS 2 bag folder or a folder "
                         "of CSV tables), a saved frame (.parquet), or a folder of logs")
     p.add_argument("-o", "--output", metavar="OUT",
-                   help="report file for one log (default: LOGNAME.html in the current folder); output "
+                   help="report file for one log, .html, or a folder (existing, or DIR/) to write LOGNAME.html in "
+                        "(default: LOGNAME.html in the current folder); output "
                         "folder for a folder of logs (default: ./reports)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="workers of the local Dask cluster for a folder of logs (default: all cores; 1: no "
@@ -90,7 +92,7 @@ def _one(args, path: Path) -> int:
     from mares_logs.report.pipeline import analyze_log
 
     out = Path(args.output) if args.output else Path.cwd() / f"{path.name}.html"
-    if out.is_dir():
+    if _is_folder(args.output or ""):
         out = out / f"{path.name}.html"
     t0 = time.perf_counter()
     with progress_bar(want_progress(args), f"reading {path.name}") as progress:
@@ -158,9 +160,41 @@ def run(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs {args.jobs}: must be at least 1")
     if is_url(args.log):  # a folder of logs behind an fsspec URL (file://, s3://, memory://, ...)
+        _check_output(args.output, fleet=True)
         return _many(args, args.log)
     path = check_input_file(args.log, allow_dir=True, what="log file")
     from mares_logs.ingest.registry import folder_decoder
 
     # a ROS 2 bag folder or a folder of CSV tables is one log; any other folder is a fleet
-    return _many(args, path) if path.is_dir() and folder_decoder(path) is None else _one(args, path)
+    fleet = path.is_dir() and folder_decoder(path) is None
+    _check_output(args.output, fleet=fleet)  # before the log is read
+    return _many(args, path) if fleet else _one(args, path)
+
+
+def _is_folder(output: str) -> bool:
+    """-o names a folder: an existing one, or a name ending in '/'."""
+    return bool(output) and (output.endswith(("/", os.sep)) or Path(output).is_dir())
+
+
+def _check_output(output: str | None, *, fleet: bool) -> None:
+    """-o for one log: an .html file, or a folder (existing, or ending in '/') to write LOGNAME.html in; for a folder of
+    logs: a folder (created if missing), never an existing file or an .html name."""
+    from mares_logs.errors import OutputError
+    from mares_logs.outputs import output_format
+
+    if not output:
+        return
+    out = Path(output)
+    if not fleet:
+        if not _is_folder(output):
+            try:
+                output_format(out, (".html",), "HTML report")
+            except OutputError as exc:
+                raise OutputError(f"{exc}, or a folder (DIR/)") from None
+        return
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out}: is a file; the report of a folder of logs needs an output folder "
+                          "(reports, index.html, results)")
+    if out.suffix.lower() in (".html", ".htm"):
+        raise OutputError(f"{out}: the report of a folder of logs writes a folder (reports, index.html, "
+                          "results), not one .html file; give a folder name")

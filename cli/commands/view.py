@@ -37,6 +37,10 @@ def register(sub) -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    from mares_logs.outputs import output_format
+
+    if args.output:
+        output_format(args.output, (".rrd",), "rerun recording")  # before the log is read
     from mares_logs.report.pipeline import analyze_log
     from mares_logs.report.rerun_rec import display_available, spawn_viewer, write_recording
 

@@ -12,8 +12,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .. import __version__
-from ..errors import InputError
 from ..outputs import atomic_path
+from ..outputs import output_format as _output_format
 from ..parquet_meta import read_with_meta
 from .columns import COLUMN_BY_NAME, family_of
 from .core import Frame, FrameMeta, empty_events
@@ -70,12 +70,8 @@ FRAME_OUTPUTS = (".parquet", ".csv")
 
 def output_format(path: str | Path, allowed: tuple[str, ...] = FRAME_OUTPUTS) -> str:
     """The output format of ``path`` by its extension ("parquet", "csv"); any other extension
-    is an :class:`~mares_logs.errors.InputError` (never a Parquet file under a .csv name)."""
-    suffix = Path(path).suffix.lower()
-    if suffix not in allowed:
-        raise InputError(f"{path}: unknown output extension '{suffix or '(none)'}'; "
-                         f"use {' or '.join(allowed)}")
-    return suffix[1:]
+    is refused (:func:`mares_logs.outputs.output_format`: never a Parquet file under a .csv name)."""
+    return _output_format(path, allowed)
 
 
 def column_unit(name: str) -> str:
