@@ -68,10 +68,11 @@ OUTPUTS: dict[str, tuple[str, dict[str, str]]] = {
     "report": ("mares-analyze report LOG --json", {
         "path": S, "name": S, "start_utc": S, "duration_s": N, "status": S, "headline": S,
         "faulty_thrusters": A, "peak_delta": N, "threshold": N, "detail": S, "model_fit": O, "config_hash": S,
-        "verdict": O, "model_mismatch": B, "analysis_s": N, "write_s": N}),
+        "verdict": O, "damaged": B, "damage_count": I, "truncated": B, "damage": A, "model_mismatch": B,
+        "analysis_s": N, "write_s": N}),
     "report.fleet": ("mares-analyze report DIR --json", {
         "index": S, "reports": I, "failed": I, "unchanged": I, "results": S, "engine": O, "wall_s": N,
-        "trend_warnings": I, "entries": A}),
+        "trend_warnings": I, "damaged": I, "entries": A}),
     "trends": ("mares-analyze trends OUT --json", {
         "results": S, "page": S, "limit": N, "dives": I, "warnings": A, "trends": A}),
     "thresholds": ("mares-analyze thresholds OUT --false-alarms-per-hour X --json", {

@@ -103,6 +103,10 @@ def _one(args, path: Path) -> int:
         print_json({**summary.to_dict(), "analysis_s": t1 - t0, "write_s": t2 - t1}, "report")
     else:
         print(f"{summary.headline}")
+        if summary.damaged:
+            from mares_logs.report.sections import damage_line
+
+            print(f"WARNING: {damage_line(summary.to_dict())}")
         print(f"wrote {out} (analysis {t1 - t0:.1f} s, report {t2 - t1:.1f} s)")
     return fail_on_code(args, [summary.status])
 
@@ -137,6 +141,9 @@ def _many(args, root: Path) -> int:
     else:
         for e in res.entries:
             line = e.summary.get("headline", "") if e.ok else f"could not be read: {e.error}"
+            if e.ok and e.summary.get("damaged"):
+                line += f" [INPUT DAMAGED: {int(e.summary.get('damage_count') or 0):,} skipped" \
+                        f"{', truncated' if e.summary.get('truncated') else ''}]"
             print(f"{Path(e.log).name}: {line}")
         for t in res.trends:
             if t["warning"]:

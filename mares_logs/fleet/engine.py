@@ -109,7 +109,8 @@ def _summary(res, inputs) -> dict[str, Any]:
             "duration_s": float(t[-1] - t[0]) if len(t) > 1 else 0.0, "status": v.kind, "headline": v.text,
             "faulty_thrusters": v.faulty_thrusters, "peak_delta": v.peak_delta, "threshold": v.delta_threshold,
             "detail": "", "model_fit": v.model_fit.to_dict() if res.fdi is not None else None,
-            "config_hash": res.fdi.config_hash if res.fdi is not None else "", "verdict": v.to_dict()}
+            "config_hash": res.fdi.config_hash if res.fdi is not None else "", "verdict": v.to_dict(),
+            **inputs.damage}
 
 
 def analyse_one(log: str, opts: dict[str, Any], rhash: str, cached_hash: str = "", report: bool = True

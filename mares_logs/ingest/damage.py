@@ -34,3 +34,20 @@ def input_damage(ingest_report: dict[str, Any]) -> list[str]:
         out.append("input damaged: physically impossible samples dropped: "
                    + ", ".join(f"{k} {v}" for k, v in oob.items()))
     return out
+
+
+def damage_summary(ingest_report: dict[str, Any]) -> dict[str, Any]:
+    """What the report's headline and the fleet index show of a log's damage:
+    ``damaged`` (any of :func:`input_damage`'s warnings), ``damage_count`` (records skipped as
+    corrupt + the largest per-signal count of bad timestamps + impossible samples dropped),
+    ``truncated`` (reading stopped early) and ``damage`` (the warnings themselves)."""
+    warnings = input_damage(ingest_report or {})
+    dec = (ingest_report or {}).get("decode") or {}
+    n = sum(int(v) for k, v in (dec.get("skipped") or {}).items() if k not in NOT_DAMAGE and v)
+    times = [int(r.get("outlier_times", 0)) + int(r.get("nonfinite_time", 0))
+             for r in ((ingest_report or {}).get("time") or {}).values()]
+    n += max(times, default=0)
+    n += sum(int(c.get("out_of_bounds", 0) or 0)
+             for c in ((ingest_report or {}).get("mapping") or {}).get("columns") or [])
+    return {"damaged": bool(warnings), "damage_count": n, "truncated": bool(dec.get("stopped_early")),
+            "damage": warnings}

@@ -40,6 +40,8 @@ tr.st-fault td:nth-child(4) b { color: #b00020; }
 tr.st-no_fault td:nth-child(4) b { color: #1b7f3b; }
 tr.st-undecidable td:nth-child(4) b { color: #a86400; }
 tr.st-model_mismatch td:nth-child(4) b { color: #9a5b00; background: #fff0c8; padding: 0 3px; }
+td.input-damaged b { color: #5a3400; background: #fff0c8; border: 1px solid #a86400; padding: 0 3px; }
+td.input-intact { color: #1b7f3b; }
 """
 
 
@@ -79,6 +81,7 @@ class FleetResult:
                 "failed": len(self.failed), "unchanged": sum(e.cached for e in self.entries),
                 "results": self.results, "engine": self.engine, "wall_s": self.wall_s,
                 "trend_warnings": sum(bool(t.get("warning")) for t in self.trends),
+                "damaged": sum(bool(e.summary.get("damaged")) for e in self.entries if e.ok),
                 "entries": [e.to_dict() for e in self.entries]}
 
 
@@ -248,6 +251,24 @@ def _detail(s: dict[str, Any]) -> str:
     return head
 
 
+def _damage_cell(s: dict[str, Any]) -> str:
+    """The input column: "intact", or a flag with the count of damaged records/samples and
+    the ingest's warnings (a damaged log is never shown as clean); an entry written before
+    damage was recorded reads "not checked"."""
+    if "damaged" not in s:
+        return "<td class='input-unknown' data-sort='-1'><span class='note'>not checked</span></td>"
+    if not s["damaged"]:
+        return "<td class='input-intact' data-sort='0'>intact</td>"
+    n = int(s.get("damage_count") or 0)
+    what = [f"{n:,} skipped"] if n else []
+    if s.get("truncated"):
+        what.append("truncated")
+    tip = "; ".join(s.get("damage") or [])
+    return (f"<td class='input-damaged' data-sort='{n + 1}' data-damage-count='{n}' title='{escape(tip)}'>"
+            f"<b>&#9888; DAMAGED</b> {escape(', '.join(what))}"
+            f"<br><span class='note'>{escape(tip[:200])}{'…' if len(tip) > 200 else ''}</span></td>")
+
+
 def render_index(entries: list[FleetEntry], root: str | Path, trends_html: str = "") -> str:
     ok = [e for e in entries if e.ok]
     bad = [e for e in entries if not e.ok]
@@ -271,9 +292,9 @@ def render_index(entries: list[FleetEntry], root: str | Path, trends_html: str =
             f"<b>{escape(_STATUS_TEXT.get(s['status'], s['status']))}</b>"
             f" <span class='note'>{escape(_detail(s))}</span></td>"
             f"<td>{escape(', '.join(s.get('faulty_thrusters') or []) or '—')}</td>"
-            f"<td data-sort='{peak_key}'>{peak}</td></tr>")
+            f"<td data-sort='{peak_key}'>{peak}</td>{_damage_cell(s)}</tr>")
     table = ("<table class='fleet sortable'><thead><tr><th>log</th><th>start (UTC)</th><th>duration</th>"
-             "<th>verdict</th><th>faulty thruster</th><th>peak δ</th></tr></thead>"
+             "<th>verdict</th><th>faulty thruster</th><th>peak δ</th><th>input</th></tr></thead>"
              f"<tbody>{''.join(rows)}</tbody></table>") if rows else "<p class='note'>No report written.</p>"
     failed = ""
     if bad:
@@ -283,10 +304,13 @@ def render_index(entries: list[FleetEntry], root: str | Path, trends_html: str =
                   f"Logs that could not be read ({len(bad)})</h2><table class='fleet sortable'>"
                   "<thead><tr><th>log</th><th>error</th></tr></thead>"
                   f"<tbody>{items}</tbody></table></section>")
+    damaged = sum(bool(e.summary.get("damaged")) for e in ok)
     tally = ", ".join(f"{n} {escape(_STATUS_TEXT.get(k, k))}" for k, n in sorted(counts.items()))
     written = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
     body = (f"<section class='part' id='summary'><p><b>{len(entries)}</b> logs: {tally or 'no reports'}"
-            f"{f', {len(bad)} could not be read' if bad else ''}. Click a column title to sort.</p>"
+            f"{f', {len(bad)} could not be read' if bad else ''}"
+            f"{f'; <b>{damaged} with damaged input</b> (column input)' if damaged else ''}"
+            ". Click a column title to sort.</p>"
             f"{table}</section>{trends_html}{failed}")
     header = (f"<h1>Fleet index: {escape(str(root))}</h1>"
               f"<span class='sub'>written {escape(written)} · mares-logs {escape(__version__)}</span>")

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from html import escape
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -63,6 +63,11 @@ class ReportSummary:
     model_fit: dict[str, Any] | None = None  # the verdict's model-fit figures (ModelFit.to_dict())
     config_hash: str = ""  # the fault-detection stage's configuration hash (as fdi prints it)
     verdict: dict[str, Any] | None = None  # the whole verdict (Verdict.to_dict())
+    # the input's damage (mares_logs.ingest.damage.damage_summary): never shown as a clean log
+    damaged: bool = False
+    damage_count: int = 0
+    truncated: bool = False
+    damage: list[str] = field(default_factory=list)
 
     @property
     def model_mismatch(self) -> bool:
@@ -107,9 +112,12 @@ def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Ve
     frame = inputs.frame
     det = _detection(inputs)
     v = inputs.verdict
-    lines = verdict_lines(v, inputs.warnings)
+    damage = inputs.damage
+    # the damage is shown once, under the headline (damage_banner), not again as a caveat
+    lines = verdict_lines(v, [w for w in inputs.warnings if w not in damage["damage"]])
     summ = mission_summary(frame, inputs.ingest_report, vehicle_name=_vehicle_name(inputs.config),
                            log_path=inputs.provenance.log_path, gap_factor=inputs.settings.gap_factor)
+    summ["quality"]["damaged"] = damage["damaged"]
     rows = _timeseries_rows(inputs, det, trusted=not v.model_mismatch)
     events: list[tuple[float, str]] = []
     for e in v.events + v.untrusted_events:
@@ -117,7 +125,7 @@ def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Ve
             why = " (not trusted)" if v.model_mismatch else ""
             events.append((e.onset_s, f"{e.thruster} onset{why}"))
     t_range = (0.0, max(frame.duration_s, 1e-3))
-    body = [sections.verdict_box(v, lines),
+    body = [sections.verdict_box(v, lines, damage),
             "<div class='row'>", sections.mission_box(summ), sections.quality_box(summ), "</div>"]
     if rows:
         fig = plots.figure(rows, events=events, t_range=t_range,
@@ -163,7 +171,9 @@ def _build(inputs: ReportInputs, plotly_src: str | None = None) -> tuple[str, Ve
     header = (f"<h1>Post-dive report: {escape(name)}</h1>"
               f"<span class='sub'>{escape(summ['vehicle'])} · {escape(start)}"
               f" · mares-logs {escape(inputs.provenance.tool_version)}</span>")
-    html = templates.page(f"{escape(name)}: {escape(v.text)}", header, "".join(body), plotly_src=plotly_src)
+    title = f"{escape(name)}: {escape(v.text)}" + (" [input damaged]" if damage["damaged"] else "")
+    html = templates.page(title, header, "".join(body), plotly_src=plotly_src)
+    summ["damage"] = damage
     return html, v, lines, summ
 
 
@@ -208,4 +218,4 @@ def write_report(inputs: ReportInputs, path: str | Path, *, max_points: int | No
                          detail=lines[0] if v.kind in ("not_analysed", "undecidable", "model_mismatch")
                          and lines else "", model_fit=v.model_fit.to_dict() if inputs.fdi is not None else None,
                          config_hash=inputs.fdi.config_hash if inputs.fdi is not None else "",
-                         verdict=v.to_dict())
+                         verdict=v.to_dict(), **summ["damage"])

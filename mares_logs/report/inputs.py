@@ -129,6 +129,14 @@ class ReportInputs:
         return list(self.fdi.trace.warnings) if self.fdi is not None else []
 
     @property
+    def damage(self) -> dict:
+        """The input's damage (:func:`~mares_logs.ingest.damage.damage_summary`): what the ingest
+        skipped or dropped as corrupt, truncated or impossible; ``damaged`` False for an intact log."""
+        from ..ingest.damage import damage_summary
+
+        return damage_summary({**(self.frame.meta.ingest_report or {}), **(self.ingest_report or {})})
+
+    @property
     def name(self) -> str:
         if self.title:
             return self.title

@@ -25,8 +25,32 @@ def _num(v: float, fmt: str = ".2f", unit: str = "") -> str:
     return "—" if v is None or not math.isfinite(v) else f"{v:{fmt}}{unit}"
 
 
-def verdict_box(v: Verdict, lines: list[str]) -> str:
-    """The estimation stage's verdict: its text as the headline, ``lines`` (its sentences) below."""
+def damage_line(d: dict[str, Any]) -> str:
+    """The one-line warning of a damaged input (empty for an intact one), as the report's
+    headline area and the fleet index word it."""
+    if not d.get("damaged"):
+        return ""
+    n = int(d.get("damage_count") or 0)
+    what = [f"{n:,} damaged record{'s' if n != 1 else ''} or sample{'s' if n != 1 else ''} skipped"] if n else []
+    if d.get("truncated"):
+        what.append("the file is truncated or unreadable past some point")
+    return (f"INPUT DAMAGED: {'; '.join(what) or 'the ingest found damage'}. This log is not intact: "
+            "the analysis used only what could be read.")
+
+
+def damage_banner(d: dict[str, Any]) -> str:
+    """The damage warning under the verdict's headline, with the ingest's warnings."""
+    line = damage_line(d)
+    if not line:
+        return ""
+    items = "".join(f"<li>{escape(w)}</li>" for w in d.get("damage") or [])
+    return (f"<div id='input-damage' class='damage-warning' role='alert' data-damage-count="
+            f"'{int(d.get('damage_count') or 0)}'>&#9888; {escape(line)}<ul>{items}</ul></div>")
+
+
+def verdict_box(v: Verdict, lines: list[str], damage: dict[str, Any] | None = None) -> str:
+    """The estimation stage's verdict: its text as the headline, the input's damage warning
+    (:func:`damage_banner`, if any) right under it, ``lines`` (its sentences) below."""
     items = "".join(f"<li>{escape(line)}</li>" for line in lines)
     und = ""
     if v.undecidable:
@@ -47,7 +71,8 @@ def verdict_box(v: Verdict, lines: list[str]) -> str:
                      "vehicle model does not fit this log, so these are not evidence of a fault</summary>"
                      f"{_events_table(v.untrusted_events)}</details>")
     return (f"<section id='verdict' class='verdict {STATUS_CLASS[v.kind]}' data-status='{v.kind}'>"
-            f"<h2 class='verdict-text'>{escape(v.text)}</h2>{ev}<ul>{items}</ul>{untrusted}{und}</section>")
+            f"<h2 class='verdict-text'>{escape(v.text)}</h2>{damage_banner(damage or {})}"
+            f"{ev}<ul>{items}</ul>{untrusted}{und}</section>")
 
 
 def _events_table(events: tuple[VerdictEvent, ...]) -> str:
@@ -126,7 +151,7 @@ def quality_box(s: dict[str, Any]) -> str:
         rows.append(("file damaged", f"decoding stopped early: {escape(q['stop_reason'] or 'damaged data')}"))
     for n in q["notes"][:8]:
         rows.append(("note", escape(n)))
-    bad = bool(gaps or dropped or q["stopped_early"] or q["missing"]
+    bad = bool(gaps or dropped or q["stopped_early"] or q["missing"] or q.get("damaged")
                or any(not c.get("decodable") for c in chans))
     return (f"<section id='quality' class='box{' warn' if bad else ''}'><h3>Data quality</h3>"
             f"{_kv_table(rows)}</section>")

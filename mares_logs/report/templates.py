@@ -33,6 +33,9 @@ main { padding: 12px 20px 40px; max-width: 1800px; margin: 0 auto; }
 .box { background: #fff; padding: 8px 14px; border-radius: 4px; flex: 1 1 420px;
        box-shadow: 0 1px 2px rgba(0,0,0,.08); }
 .box.warn { border-top: 3px solid var(--und); }
+.damage-warning { background: #fff0c8; border: 1px solid #a86400; color: #5a3400; padding: 6px 10px;
+                  margin: 6px 0; font-weight: 600; }
+.damage-warning ul { margin: 2px 0; font-weight: normal; }
 .box h3, section h2.sec { margin: 4px 0 6px; font-size: 15px; }
 table { border-collapse: collapse; }
 table.kv th { text-align: left; font-weight: 600; padding: 2px 12px 2px 0; vertical-align: top;
