@@ -115,6 +115,14 @@ def test_fleet_index_flags_damaged_logs(real_logs, repo, tmp_path, capsys):
     assert "DAMAGED" not in rows["healthy_dive.mcap"] and ">intact<" in rows["healthy_dive.mcap"]
     failed = index[index.index("id='failed'"):]
     assert "arduplane-truncated.BIN" in failed and "damaged file" in failed
+    # the results dataset carries it too, for scripts that never open the index
+    import pandas as pd
+
+    ds = pd.read_parquet(out / "results")
+    dmg = ds.groupby(ds["log"].str.split("/").str[-1])[["input_damaged", "input_damage_count"]].first()
+    assert bool(dmg.loc["ardusub-badcrc.tlog", "input_damaged"]) and dmg.loc["ardusub-badcrc.tlog",
+                                                                                "input_damage_count"] == 1967
+    assert not bool(dmg.loc["healthy_dive.mcap", "input_damaged"])
     # the damaged log's own report warns too
     assert "id='input-damage'" in (out / by["ardusub-badcrc.tlog"]["report"]).read_text()
     assert "input-damage" not in (out / by["healthy_dive.mcap"]["report"]).read_text()

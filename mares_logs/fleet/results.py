@@ -76,6 +76,11 @@ COLUMNS: tuple[Column, ...] = (
                                         "flags, project version): with log_hash the cache key"),
     Column("project_version", "string", False, "mares-logs version that wrote the row"),
     Column("error", "string", False, "why the log could not be read or analysed (empty otherwise)"),
+    Column("input_damaged", "bool", True, "the ingest skipped or dropped something (corrupt records, bad "
+                                          "timestamps, impossible samples, a truncated file): never a clean dive"),
+    Column("input_damage_count", "int64", True, "records skipped as corrupt + the largest per-signal count of bad "
+                                                "timestamps + impossible samples dropped (ingest.damage)"),
+    Column("input_truncated", "bool", True, "reading stopped before the end of the file"),
 )
 NAMES = tuple(c.name for c in COLUMNS)
 
@@ -133,6 +138,11 @@ def dive_rows(res, *, log: str, log_hash: str, run_hash: str, version: str) -> l
             "peak_delta": _f(v.peak_delta), "delta_threshold": _f(v.delta_threshold),
             "config_hash": res.fdi.config_hash if res.fdi is not None else "", "run_hash": run_hash,
             "project_version": version, "error": ""}
+    from ..ingest.damage import damage_summary
+
+    dmg = damage_summary(meta.ingest_report or {})
+    base.update({"input_damaged": dmg["damaged"], "input_damage_count": int(dmg["damage_count"]),
+                 "input_truncated": dmg["truncated"]})
     if res.fdi is None:
         return [{**base, "thruster": "", "thruster_events": 0, "gamma_mean": None, "gamma_ci95_low": None,
                  "gamma_ci95_high": None, "gamma_sd": None, "gamma_trend_per_h": None,
