@@ -24,6 +24,7 @@ from pathlib import Path
 from mares_logs.estimation import load_analysis_config
 from mares_logs.estimation.fdi_n import run_fdi_n
 from mares_logs.ingest import load_input
+from mares_logs.pipeline import suggested_vehicle
 from mares_logs.sim.ardusub.mission import builtin_rov_missions, load_rov_mission
 from mares_logs.sim.ardusub.samples import generate_rov_sample
 from mares_logs.vehicle import load_vehicle
@@ -34,7 +35,7 @@ def judge(path: Path, seed: int | None, acfg, tmp: Path) -> dict:
     out = generate_rov_sample(m, tmp, formats=("bin",), seed=seed)
     frame = load_input(out.paths["bin"])
     frame = getattr(frame, "frame", frame)
-    vname = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle", {}).get("name")
+    vname = suggested_vehicle(frame)
     res = run_fdi_n(frame, load_vehicle(vname), acfg)
     faults = [f for f in m.faults] if hasattr(m, "faults") else []
     truth = ", ".join(f"{f.kind} {f.thruster} @ {f.onset_s:g} s" for f in faults) or "healthy"

@@ -88,6 +88,7 @@ def run_fit_vehicle(args) -> int:
     from mares_logs.analysis.calibrate import calibrate_vehicle, calibration_header, halves, load_calibrate_config
     from mares_logs.analysis.vehicle_file import write_corrected_vehicle
     from mares_logs.estimation import load_analysis_config
+    from mares_logs.pipeline import suggested_vehicle
     from mares_logs.vehicle import load_vehicle
 
     ana = load_analysis_config(args.config)
@@ -95,7 +96,7 @@ def run_fit_vehicle(args) -> int:
     show = want_progress(args)
     with progress_bar(show, "reading") as prog:
         frame = load_log(args, args.log, prog)
-    vp = load_vehicle(_vehicle_name(args, frame))
+    vp = load_vehicle(args.vehicle or suggested_vehicle(frame))  # as fdi picks it
     span = _span(args.span, frame)
     holdout = None
     if args.cross_validate:
@@ -118,14 +119,6 @@ def run_fit_vehicle(args) -> int:
         elif args.output:
             print(f"no vehicle file written ({Path(args.output).name}): no calibration")
     return 0 if cal.status == "ok" else 1
-
-
-def _vehicle_name(args, frame) -> str:
-    """--vehicle if given, else what an ArduSub log says it is (as fdi does), else the default."""
-    if args.vehicle:
-        return args.vehicle
-    name = ((frame.meta.extra or {}).get("ardusub") or {}).get("vehicle", {}).get("name")
-    return name or "mares"
 
 
 def run(args) -> int:

@@ -196,9 +196,7 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
         confirm_k = _confirmation(trace, act, evid, cfg.min_confirmed_gamma)
         ik = int(evid[-1]) if evid.size else det_k
         pk = int(span[np.argmax(delta[span])])
-        d2 = hypothesis_distances(trace.gamma[ik], trace.p_gamma[ik])
-        d2 = np.where(act[ik], d2, np.inf) if act[ik].sum() >= 2 else d2
-        best = int(np.argmin(d2))
+        d2, best = _closest_hypothesis(trace, act, ik)
         amb = tuple(trace.thrusters[j] for j in np.flatnonzero(d2 - d2[best] < AMBIGUITY_CHI2))
         why = ""
         if len(amb) > 1:
@@ -219,15 +217,21 @@ def detect_n(trace: TraceN, cfg: DetectorConfig | None = None) -> DetectionN:
     return DetectionN(events, delta, delta_i, stat, decidable, active, trace.thrusters, reasons, unconfirmed)
 
 
+def _closest_hypothesis(trace: TraceN, act: np.ndarray, k: int) -> tuple[np.ndarray, int]:
+    """(d² of every single-fault hypothesis at step k, the closest one), among the commanded
+    thrusters when at least two are."""
+    d2 = hypothesis_distances(trace.gamma[k], trace.p_gamma[k])
+    d2 = np.where(act[k], d2, np.inf) if act[k].sum() >= 2 else d2
+    return d2, int(np.argmin(d2))
+
+
 def _confirmation(trace: TraceN, act: np.ndarray, evid: np.ndarray, min_gamma: float) -> int | None:
     """First evidence step at which the closest single-fault hypothesis's γ is above
     ``min_gamma`` with 95 % confidence (γ − 1.96 σ > min_gamma), else None: a δ excursion is a
     fault only once the filter is sure a thruster lost at least that fraction (and, checked by
     the caller, still is at the event's identification step: a transient that decays is not)."""
     for k in evid:
-        d2 = hypothesis_distances(trace.gamma[k], trace.p_gamma[k])
-        d2 = np.where(act[k], d2, np.inf) if act[k].sum() >= 2 else d2
-        b = int(np.argmin(d2))
+        _d2, b = _closest_hypothesis(trace, act, int(k))
         if trace.gamma[k, b] - 1.96 * math.sqrt(max(float(trace.p_gamma[k, b, b]), 0.0)) > min_gamma:
             return int(k)
     return None

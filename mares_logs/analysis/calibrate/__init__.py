@@ -20,7 +20,7 @@ The result is a :class:`Calibration` (``to_dict()`` for JSON, ``summary_lines()`
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ...errors import AnalysisError
 from ...estimation import AnalysisConfig
@@ -80,7 +80,6 @@ class Calibration:
     notes: list[str]
     vehicle: VehicleParams | None = None
     config_source: str = ""
-    extra: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"source": self.source, "vehicle": self.vehicle_name, "status": self.status, "reason": self.reason,
@@ -151,6 +150,7 @@ def calibrate_vehicle(frame, vp: VehicleParams, acfg: AnalysisConfig, cfg: Calib
         calibrated, gains, gnotes = fit_gains(part, calibrated, acfg, cfg.gains)
         estimates.update(gains)
         notes += gnotes
+    base["notes"] = notes
     judgements = []
     span = data.span_s
     for label, v in (("file", vp), ("calibrated", calibrated)):
@@ -180,15 +180,12 @@ def calibrate_vehicle(frame, vp: VehicleParams, acfg: AnalysisConfig, cfg: Calib
     if why:
         return Calibration(status="unreliable", reason=f"{why}; no vehicle file written",
             parameters=estimates, rms_nominal=out.rms_nominal, rms_fitted=out.rms_fitted, judgements=judgements,
-            warnings=warnings, **{**base, "notes": notes})
+            warnings=warnings, **base)
     if all(e.status != "estimated" for e in estimates.values()):
         warnings.append("no correction is identifiable from this span: the calibrated file equals the input")
-    ratio = [out.rms_fitted[d] / out.rms_nominal[d] for d in dofs if out.rms_nominal.get(d)]
-    extra = {"rms_ratio_worst": float(max(ratio)) if ratio else float("nan")}
-    base["notes"] = notes
     return Calibration(status="ok", reason="", parameters=estimates, rms_nominal=out.rms_nominal,
                        rms_fitted=out.rms_fitted, judgements=judgements, warnings=warnings,
-                       vehicle=calibrated, extra=extra, **base)
+                       vehicle=calibrated, **base)
 
 
 def halves(frame, span_s: tuple[float, float] | None = None) -> tuple[tuple[float, float], tuple[float, float]]:

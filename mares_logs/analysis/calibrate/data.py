@@ -76,9 +76,6 @@ def _near(ts: np.ndarray, tg: np.ndarray, gap: float) -> np.ndarray:
     return d <= gap
 
 
-def _held(ts, v, tg):
-    i = np.searchsorted(ts, tg, side="right") - 1
-    return np.where(i >= 0, v[np.clip(i, 0, None)], v[0])
 
 
 def build_calib_data(frame, vp: VehicleParams, cfg: DataConfig, *, span_s: tuple[float, float] | None = None,

@@ -23,6 +23,7 @@ from ...estimation import AnalysisConfig
 from ...vehicle import VehicleParams
 from .config import GainConfig
 from .fit import Z95, CalEstimate
+from .params import thrust_group
 
 
 def _median_gamma(trace, det, j: int, batch_s: float) -> tuple[float, float, float]:
@@ -56,8 +57,6 @@ def fit_gains(frame, vp: VehicleParams, acfg: AnalysisConfig, s: GainConfig | No
         last = {n: _median_gamma(tr, det, j, s.batch_s) for j, n in enumerate(tr.thrusters)}
         change = {n: g for n, (g, _se, act) in last.items() if act >= s.min_active_s}
         if s.per == "group":  # one factor per thruster group: the median of its members' γ
-            from .params import thrust_group
-
             for grp in (0, 1):
                 members = [n for n in thrust_group(vp, grp) if n in change]
                 if members:
