@@ -1,4 +1,4 @@
-"""Parquet files that carry mares-logs metadata (frames, EKF traces): one reader for both."""
+"""Parquet files that carry mares-logs metadata (frames, EKF traces): one writer and one reader for both."""
 
 from __future__ import annotations
 
@@ -10,6 +10,16 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .errors import InputError
+
+
+def write_table(table: pa.Table, path: str | Path) -> None:
+    """Write ``table`` to ``path`` (zstd). Dictionary encoding only for text columns: on
+    float signals (nearly all distinct) pyarrow tries a dictionary page, gives up and falls
+    back, which made writing a 1-h frame 3-4x slower and the file larger (measured on the
+    MCAP benchmark frame: 0.33 s, 12.9 MB with dictionaries everywhere; 0.09 s, 10.7 MB)."""
+    text = [f.name for f in table.schema
+            if pa.types.is_string(f.type) or pa.types.is_large_string(f.type) or pa.types.is_dictionary(f.type)]
+    pq.write_table(table, path, compression="zstd", use_dictionary=text or False)
 
 
 def read_with_meta(path: str | Path, key: bytes, what: str) -> tuple[pa.Table, dict[str, Any]]:

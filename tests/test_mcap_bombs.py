@@ -81,3 +81,65 @@ def test_decompression_bomb_is_skipped_with_bounded_memory(base, tmp_path, comp,
     assert got["peak_mb"] < PEAK_LIMIT_MB, got
     assert got["skipped"].get("chunk_too_large", 0) + got["skipped"].get("chunk_crc_mismatch", 0) == 1, got
     assert got["depth"] > 150  # the intact chunks after the bomb are read
+
+
+# -- field explosions (issue 17 item 6): small files whose messages flatten into millions of fields.
+# Measured before the caps, same probe: nested 2.3 MB message x3 -> 548 MB; 50 messages of 20 000
+# distinct keys -> 1.25 GB and 17 s; one 9 MB message -> 2.6 GB.
+
+def _explosion_mcap(path: Path, kind: str) -> Path:
+    import numpy as np
+    from mcap.writer import CompressionType, Writer
+
+    rng = np.random.default_rng(1)
+
+    def nested(depth: int, width: int) -> str:
+        leaves = iter(rng.integers(0, 1000, width ** depth).astype(str).tolist())
+
+        def walk(d: int) -> str:
+            return next(leaves) if d == 0 else "[" + ",".join(walk(d - 1) for _ in range(width)) + "]"
+        return walk(depth)
+
+    with path.open("wb") as fh:
+        w = Writer(fh, compression=CompressionType.ZSTD, chunk_size=1 << 20)
+        w.start()
+        sid = w.register_schema("d", "jsonschema", b"{}")
+        depth_ch = w.register_channel("/mares/depth", "json", sid)
+        bomb = w.register_channel("/bomb", "json", sid)
+        for i in range(200):
+            t = int(i * 1e8)
+            w.add_message(depth_ch, log_time=t, publish_time=t, data=json.dumps({"depth_m": 1.0 + 0.01 * i}).encode())
+        if kind == "nested":  # 810 000 numbers in a 4-deep array, three times
+            msg = ('{"a":' + nested(4, 30) + "}").encode()
+            for i in range(3):
+                w.add_message(bomb, log_time=i, publish_time=i, data=msg)
+        elif kind == "wide":  # a new set of 20 000 keys in every message
+            for i in range(50):
+                msg = json.dumps({f"k{i}_{j}": 0 for j in range(20000)}).encode()
+                w.add_message(bomb, log_time=int(i * 1e8), publish_time=int(i * 1e8), data=msg)
+        else:  # one 9 MB message
+            msg = ('{"a":[' + ",".join(rng.integers(0, 1000, 2_400_000).astype(str).tolist()) + "]}").encode()
+            w.add_message(bomb, log_time=0, publish_time=0, data=msg)
+        w.finish()
+    return path
+
+
+EXPLOSION_PROBE = PROBE.replace('"depth": len(raw.tables["/mares/depth"])',
+                                '"depth": len(raw.tables["/mares/depth"]), "notes": raw.report.notes, '
+                                '"bomb_fields": len(raw.tables["/bomb"].fields) if "/bomb" in raw.tables else 0')
+
+
+@pytest.mark.parametrize("kind, skip_key", [("nested", "message_fields_capped"), ("wide", "fields_over_limit"),
+                                            ("big", "message_too_large")])
+def test_field_explosion_is_capped_with_bounded_memory(tmp_path, kind, skip_key):
+    path = _explosion_mcap(tmp_path / f"{kind}.mcap", kind)
+    assert path.stat().st_size < 12 << 20
+    r = subprocess.run([sys.executable, "-c", EXPLOSION_PROBE, str(path)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    got = json.loads(r.stdout)
+    assert got["peak_mb"] < PEAK_LIMIT_MB, got
+    assert got["depth"] == 200  # the other channel is whole
+    assert got["skipped"].get(skip_key, 0) > 0, got
+    assert got["bomb_fields"] <= 4096
+    assert any("max_fields" in n or "distinct fields" in n or "max_message_bytes" in n for n in got["notes"])

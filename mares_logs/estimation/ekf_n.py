@@ -110,9 +110,9 @@ class TraceN:
         import json
 
         import pyarrow as pa
-        import pyarrow.parquet as pq
 
         from ..outputs import atomic_path
+        from ..parquet_meta import write_table
 
         path = Path(path)
         table = pa.Table.from_pandas(self.to_frame(), preserve_index=False)
@@ -122,7 +122,7 @@ class TraceN:
                 "warnings": self.warnings}
         meta = {**(table.schema.metadata or {}), b"mares_logs.trace": json.dumps(info, default=str).encode()}
         with atomic_path(path, protect=[self.source, *protect], what="trace") as tmp:
-            pq.write_table(table.replace_schema_metadata(meta), tmp, compression="zstd")
+            write_table(table.replace_schema_metadata(meta), tmp)
         return path
 
 

@@ -17,9 +17,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
-from ..parquet_meta import read_with_meta
+from ..parquet_meta import read_with_meta, write_table
 
 META_KEY = b"mares_logs.trace"
 
@@ -94,7 +93,7 @@ class Trace:
         table = pa.Table.from_pandas(self.to_frame(), preserve_index=False)
         meta = {**(table.schema.metadata or {}), META_KEY: json.dumps(self.metadata(), default=str).encode()}
         with atomic_path(path, protect=[self.source, *protect], what="trace") as tmp:
-            pq.write_table(table.replace_schema_metadata(meta), tmp, compression="zstd")
+            write_table(table.replace_schema_metadata(meta), tmp)
         return path
 
 

@@ -9,12 +9,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from .. import __version__
 from ..outputs import atomic_path
 from ..outputs import output_format as _output_format
-from ..parquet_meta import read_with_meta
+from ..parquet_meta import read_with_meta, write_table
 from .columns import COLUMN_BY_NAME, family_of
 from .core import Frame, FrameMeta, empty_events
 from .validate import validate
@@ -48,7 +47,7 @@ def save_frame(frame: Frame, path: str | Path, *, protect=()) -> Path:
     existing = table.schema.metadata or {}
     table = table.replace_schema_metadata({**existing, META_KEY: json.dumps(meta, default=str).encode()})
     with atomic_path(path, protect=[frame.meta.source_path, *protect], what="frame") as tmp:
-        pq.write_table(table, tmp, compression="zstd")
+        write_table(table, tmp)
     return path
 
 

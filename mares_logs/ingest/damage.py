@@ -6,7 +6,8 @@ from __future__ import annotations
 from typing import Any
 
 #: decoder skip reasons that are choices or dialect limits, not damage
-NOT_DAMAGE = frozenset({"topic_not_requested", "other_source", "attachment_not_read", "unknown_msgid"})
+NOT_DAMAGE = frozenset({"topic_not_requested", "other_source", "attachment_not_read", "unknown_msgid",
+                        "message_too_large"})  # e.g. camera images: a size limit, not damage
 
 
 def input_damage(ingest_report: dict[str, Any]) -> list[str]:

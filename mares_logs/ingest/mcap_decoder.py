@@ -23,6 +23,15 @@ Options (``[decoder]`` in a mapping, ``--decoder-option`` on the command line):
 * ``max_array``: arrays longer than this keep only their first ``max_array`` elements
   as columns (default 64; counted in the report's notes).
 * ``topics``: list of topics to decode (default all); others are counted, not decoded.
+* ``max_fields``: a message flattens into at most this many fields (default 1024); and a
+  table keeps at most ``MAX_COLUMNS`` distinct fields. Both are counted when they bite.
+* ``max_message_bytes``: a larger message is not decoded (default 8 MiB; counted as
+  ``message_too_large``).
+
+The last two bound memory on hostile input (issue 17): a 10 MB MCAP holding one nested-array
+message of 6 M numbers took 2.6 GB as columns, and 50 messages of 20 000 distinct keys each
+1.25 GB; a JSON text becomes Python objects up to ~20x its size, so parsing is also done in
+batches of at most ``JSON_BATCH_BYTES``.
 """
 
 from __future__ import annotations
@@ -49,7 +58,12 @@ _MSG_HEAD = struct.Struct("<HIQQ")
 _REC_HEAD = struct.Struct("<BQ")
 _U64 = struct.Struct("<Q")
 
-DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None}
+DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, "max_fields": 1024,
+                                   "max_message_bytes": 8 << 20}
+#: distinct fields one table may collect (messages of one channel that differ in their keys)
+MAX_COLUMNS = 4096
+#: JSON text parsed by one json.loads call (Python objects take up to ~20x the text)
+JSON_BATCH_BYTES = 4 << 20
 
 
 class JsonDecoderFactory:
@@ -72,30 +86,57 @@ def _factories() -> list[Any]:
 _DATACLASS_FIELDS: dict[type, tuple[str, ...]] = {}
 
 
+class _FieldCap(Exception):
+    """A message reached ``max_fields``: stop walking it (its first fields are kept)."""
+
+
 class _Flattener:
-    def __init__(self, max_array: int):
+    def __init__(self, max_array: int, max_fields: int = DEFAULT_OPTIONS["max_fields"]):
         self.max_array = max_array
+        self.max_fields = max_fields
         self.truncated: set[str] = set()
+        self.capped = 0  # messages that had more than max_fields fields
 
     def flatten(self, obj: Any, out: dict[str, Any], prefix: str = "") -> None:
+        """Field paths of ``obj`` into ``out``; at most ``max_fields`` of them (the rest of a
+        larger message is not walked, and the message is counted in ``capped``)."""
+        try:
+            self._walk(obj, out, prefix)
+        except _FieldCap:
+            self.capped += 1
+
+    def notes(self) -> list[str]:
+        """What the limits did, for the decode report."""
+        out = []
+        if self.truncated:
+            out.append(f"arrays longer than {self.max_array} elements kept only their first "
+                       f"{self.max_array}: {', '.join(sorted(self.truncated)[:10])}")
+        if self.capped:
+            out.append(f"{self.capped} message(s) with more than {self.max_fields} fields kept only their "
+                       f"first {self.max_fields} (decoder option max_fields)")
+        return out
+
+    def _walk(self, obj: Any, out: dict[str, Any], prefix: str = "") -> None:
         if obj is None:
             return
         if isinstance(obj, bool | int | float | str):
+            if len(out) >= self.max_fields:
+                raise _FieldCap
             out[prefix or "value"] = obj
         elif isinstance(obj, dict):
             for k, v in obj.items():
-                self.flatten(v, out, f"{prefix}.{k}" if prefix else str(k))
+                self._walk(v, out, f"{prefix}.{k}" if prefix else str(k))
         elif isinstance(obj, np.ndarray) and obj.dtype == np.uint8 and obj.ndim == 1:
-            out[f"{prefix}.len" if prefix else "len"] = int(obj.size)  # rosbags' uint8[]: a blob, as bytes
+            self._leaf(out, f"{prefix}.len" if prefix else "len", int(obj.size))  # rosbags' uint8[]: a blob, as bytes
         elif isinstance(obj, list | tuple | np.ndarray):
             n = len(obj)
             if n > self.max_array:
                 self.truncated.add(prefix)
                 n = self.max_array
             for i in range(n):
-                self.flatten(obj[i], out, f"{prefix}[{i}]")
+                self._walk(obj[i], out, f"{prefix}[{i}]")
         elif isinstance(obj, bytes | bytearray | memoryview):
-            out[f"{prefix}.len" if prefix else "len"] = len(obj)  # blobs (images) are not columns
+            self._leaf(out, f"{prefix}.len" if prefix else "len", len(obj))  # blobs (images) are not columns
         elif hasattr(obj, "DESCRIPTOR") and hasattr(obj, "ListFields"):  # protobuf message
             self._flatten_proto(obj, out, prefix)
         elif hasattr(obj, "__dataclass_fields__"):  # rosbags message (ROS 1 / ROS 2 bags)
@@ -104,14 +145,19 @@ class _Flattener:
                 names = _DATACLASS_FIELDS[type(obj)] = tuple(
                     n for n in obj.__dataclass_fields__ if not n.startswith("__"))
             for name in names:
-                self.flatten(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
+                self._walk(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
         elif hasattr(obj, "__slots__"):  # mcap_ros2 dynamic message
             for name in obj.__slots__:
-                self.flatten(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
+                self._walk(getattr(obj, name), out, f"{prefix}.{name}" if prefix else name)
         elif isinstance(obj, np.generic):
-            out[prefix or "value"] = obj.item()
+            self._leaf(out, prefix or "value", obj.item())
         else:
-            out[prefix or "value"] = str(obj)
+            self._leaf(out, prefix or "value", str(obj))
+
+    def _leaf(self, out: dict[str, Any], key: str, value: Any) -> None:
+        if len(out) >= self.max_fields:
+            raise _FieldCap
+        out[key] = value
 
     def _flatten_proto(self, msg: Any, out: dict[str, Any], prefix: str) -> None:
         for fd, value in msg.ListFields():
@@ -120,11 +166,11 @@ class _Flattener:
             repeated = is_repeated if is_repeated is not None else fd.label == fd.LABEL_REPEATED
             if fd.message_type is not None and fd.message_type.GetOptions().map_entry:
                 for k, v in value.items():
-                    self.flatten(v, out, f"{path}.{k}")
+                    self._walk(v, out, f"{path}.{k}")
             elif repeated:
-                self.flatten(list(value), out, path)
+                self._walk(list(value), out, path)
             else:
-                self.flatten(value, out, path)
+                self._walk(value, out, path)
 
 
 class _TableBuilder:
@@ -135,6 +181,14 @@ class _TableBuilder:
         self.times: list[int] = []
         self.cols: dict[str, list[Any]] = {}
         self.n = 0
+        self.dropped_columns = 0  # distinct fields beyond MAX_COLUMNS, not kept
+
+    def _room(self, key: str) -> bool:
+        """May a new column ``key`` be added (at most MAX_COLUMNS per table)? Counted when not."""
+        if len(self.cols) < MAX_COLUMNS:
+            return True
+        self.dropped_columns += 1
+        return False
 
     def add_rows(self, times: list[int], rows: list[dict[str, Any]]) -> None:
         cols, n0, k = self.cols, self.n, len(rows)
@@ -144,6 +198,8 @@ class _TableBuilder:
         for key in keys:
             col = cols.get(key)
             if col is None:
+                if not self._room(key):
+                    continue
                 col = cols[key] = [None] * n0
             col.extend([r.get(key) for r in rows])
         for key, col in cols.items():
@@ -159,6 +215,8 @@ class _TableBuilder:
         for key, values in new.items():
             col = cols.get(key)
             if col is None:
+                if not self._room(key):
+                    continue
                 col = cols[key] = [None] * n0
             col.extend(values)
         k = len(objs)
@@ -177,6 +235,10 @@ class _TableBuilder:
                 report.skip("non_numeric_value", bad)
                 report.notes.append(f"{self.name}.{k}: {bad} non-numeric value(s) in a numeric field "
                                     "(text, true/false, too large, nested) dropped")
+        if self.dropped_columns and report is not None:
+            report.skip("fields_over_limit", self.dropped_columns)
+            report.notes.append(f"{self.name}: more than {MAX_COLUMNS} distinct fields; further fields "
+                                f"not kept ({self.dropped_columns} time(s))")
         return RawTable(self.name, t, fields, self.schema_name, self.encoding)
 
 
@@ -268,7 +330,7 @@ class _Schema:
 
 class _Channel:
     __slots__ = ("id", "topic", "encoding", "schema", "decode", "is_json", "table", "pending_t",
-                 "pending_d", "flat_keys", "wanted", "count", "undecoded_t", "built")
+                 "pending_d", "pending_bytes", "flat_keys", "wanted", "count", "undecoded_t", "built")
 
     def __init__(self, id: int, topic: str, encoding: str, schema: _Schema | None):
         self.id, self.topic, self.encoding, self.schema = id, topic, encoding, schema
@@ -277,6 +339,7 @@ class _Channel:
         self.table: _TableBuilder | None = None
         self.pending_t: list[int] = []
         self.pending_d: list[bytes] = []
+        self.pending_bytes = 0
         self.flat_keys: tuple[str, ...] | None = None
         self.wanted = True
         self.count = 0  # messages seen, decoded or not
@@ -295,12 +358,14 @@ class _McapStream:
         self.schemas: dict[int, _Schema] = {}
         self.channels: dict[int, _Channel] = {}
         self.metadata: dict[str, Any] = {}
-        self.flat = _Flattener(int(options["max_array"]))
+        self.flat = _Flattener(int(options["max_array"]), int(options["max_fields"]))
+        self.max_message = int(options["max_message_bytes"])
         self.use_publish = options["time"] == "publish_time"
         topics = options["topics"]
         self.topics = None if topics is None else set(topics)
         self.factories = None
         self.decode_errors: dict[str, int] = {}
+        self.too_large: dict[str, int] = {}
         self.size = path.stat().st_size
         self._zstd = None  # one zstd decompression context for the pass
 
@@ -361,20 +426,31 @@ class _McapStream:
             self.report.skip("topic_not_requested")
             ch.undecoded_t.append(pub_time if self.use_publish else log_time)
             return
+        size = end - start - 22
+        if size > self.max_message:
+            self.report.skip("message_too_large")
+            self.too_large[ch.topic] = self.too_large.get(ch.topic, 0) + 1
+            ch.undecoded_t.append(pub_time if self.use_publish else log_time)
+            return
         ch.pending_t.append(pub_time if self.use_publish else log_time)
         ch.pending_d.append(buf[start + 22:end])
+        ch.pending_bytes += size
+        if ch.pending_bytes > JSON_BATCH_BYTES:
+            self._flush_channel(ch)
 
     def _flush(self) -> None:
         """Decode the messages collected since the last flush (one chunk's worth)."""
         for ch in self.channels.values():
-            if not ch.pending_d:
-                continue
-            times, datas = ch.pending_t, ch.pending_d
-            ch.pending_t, ch.pending_d = [], []
-            if ch.is_json:
-                self._flush_json(ch, times, datas)
-            else:
-                self._flush_generic(ch, times, datas)
+            if ch.pending_d:
+                self._flush_channel(ch)
+
+    def _flush_channel(self, ch: _Channel) -> None:
+        times, datas = ch.pending_t, ch.pending_d
+        ch.pending_t, ch.pending_d, ch.pending_bytes = [], [], 0
+        if ch.is_json:
+            self._flush_json(ch, times, datas)
+        else:
+            self._flush_generic(ch, times, datas)
 
     def _flush_json(self, ch: _Channel, times: list[int], datas: list[bytes]) -> None:
         try:
@@ -396,7 +472,7 @@ class _McapStream:
             return
         table = self._table(ch)
         keys = ch.flat_keys
-        if keys is None and isinstance(objs[0], dict) and all(
+        if keys is None and isinstance(objs[0], dict) and len(objs[0]) <= self.flat.max_fields and all(
                 isinstance(v, int | float | str | bool) for v in objs[0].values()):
             keys = ch.flat_keys = tuple(objs[0])
         if keys is not None:
@@ -647,9 +723,12 @@ class _McapStream:
             self._stop(pos, "file ends early")
         for topic, n in self.decode_errors.items():
             rep.notes.append(f"{topic}: {n} messages could not be decoded")
-        if self.flat.truncated:
-            rep.notes.append(f"arrays longer than {self.flat.max_array} elements kept only their first "
-                             f"{self.flat.max_array}: {', '.join(sorted(self.flat.truncated)[:10])}")
+        rep.notes.extend(self.flat.notes())
+        if self.flat.capped:
+            rep.skip("message_fields_capped", self.flat.capped)
+        for topic, n in self.too_large.items():
+            rep.notes.append(f"{topic}: {n} message(s) larger than {self.max_message} bytes not decoded "
+                             "(decoder option max_message_bytes)")
         return self._result()
 
     def _header_times(self, tables: dict[str, RawTable]) -> None:
@@ -730,6 +809,9 @@ def _options(options: dict[str, Any] | None, path: Path) -> dict[str, Any]:
     if isinstance(opts["max_array"], bool) or not isinstance(opts["max_array"], int) \
             or opts["max_array"] < 0:
         raise ConfigError(f"{path}: MCAP decoder option max_array must be a non-negative integer")
+    for key in ("max_fields", "max_message_bytes"):
+        if isinstance(opts[key], bool) or not isinstance(opts[key], int) or opts[key] < 1:
+            raise ConfigError(f"{path}: MCAP decoder option {key} must be a positive integer")
     if opts["topics"] is not None and (not isinstance(opts["topics"], list | tuple) or not all(
             isinstance(t, str) for t in opts["topics"])):
         raise ConfigError(f"{path}: MCAP decoder option topics must be a list of topic names")

@@ -121,9 +121,9 @@ class _Collector:
                                                    count=c.count, decoded=len(tb) if tb is not None else 0,
                                                    error=why))
             c.datas = []
-        if self.flat.truncated:
-            rep.notes.append(f"arrays longer than {self.flat.max_array} elements kept only their first "
-                             f"{self.flat.max_array}: {', '.join(sorted(self.flat.truncated)[:10])}")
+        rep.notes.extend(self.flat.notes())  # arrays cut at max_array, messages cut at max_fields
+        if self.flat.capped:
+            rep.skip("message_fields_capped", self.flat.capped)
         if self.opts["time"] == "header":
             _header_times(tables, rep)
         firsts = [float(tb.t.min()) for tb in tables.values() if tb.t.size]
