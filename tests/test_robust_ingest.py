@@ -35,6 +35,32 @@ def test_time_outliers_drop_stray_samples_and_keep_real_gaps():
     assert frame.t[-1] == pytest.approx(199.9)
 
 
+def _outliers_by_definition(t: np.ndarray) -> np.ndarray:
+    """The rule of frame/assemble.py written out sample by sample (reflected edges)."""
+    k = 3
+    d = np.abs(np.diff(t))
+    tol = max(5.0, 50.0 * float(np.median(d[d > 0])))
+    pad = np.pad(t, k, mode="reflect")
+    return np.array([abs(t[i] - np.median(pad[i:i + 2 * k + 1])) > tol for i in range(t.size)])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_time_outliers_shortcut_for_increasing_time_is_the_rule(seed):
+    """Time that never goes back takes a shortcut (only the edges can be outliers): the same
+    answer as the rule itself, including a first or last sample far from the others."""
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.exponential(0.1, 400))
+    if seed % 3 == 1:
+        t[0] -= 1000.0  # a first sample long before the rest: still increasing
+    if seed % 3 == 2:
+        t[-2:] += 5000.0  # the last two long after
+    t[150:] += 60.0 * (seed % 2)  # a real gap inside
+    want = _outliers_by_definition(t)
+    got = time_outliers(t)
+    assert np.array_equal(np.zeros(t.size, bool) if got is None else got, want)
+    assert want.any() == (seed % 3 != 0)
+
+
 def _mcap(path, depth_msgs=None, depth_times=None):
     t50, t10, pitch, q, depth = mares_signals(20.0)
     ns50 = (T0_NS + np.round(t50 * 1e9)).astype(np.int64)

@@ -68,6 +68,14 @@ def time_outliers(t: np.ndarray) -> np.ndarray | None:
     tol = max(OUTLIER_MIN_S, OUTLIER_STEPS * float(np.median(d)))
     pad = np.pad(tf, k, mode="reflect")
     bad = np.zeros(tf.size, dtype=bool)
+    if (tf[1:] >= tf[:-1]).all():
+        # time never goes back (the usual log): inside, each window is sorted already and its
+        # median is the sample itself, so only the 2k samples whose windows hold reflected
+        # padding can be outliers; the same answer as the loop below, without 2k+1 copies
+        edge = np.r_[0:k, tf.size - k:tf.size]
+        med = np.median(sliding_window_view(pad, 2 * k + 1)[edge], axis=1)
+        bad[edge] = np.abs(tf[edge] - med) > tol
+        return bad if bad.any() else None
     for a in range(0, tf.size, _CHUNK):
         n = min(_CHUNK, tf.size - a)
         med = np.median(sliding_window_view(pad[a:a + n + 2 * k], 2 * k + 1), axis=1)

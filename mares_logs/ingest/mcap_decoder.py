@@ -39,6 +39,7 @@ from __future__ import annotations
 import json
 import struct
 import zlib
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
@@ -210,7 +211,9 @@ class _TableBuilder:
 
     def add_flat_columns(self, times: list[int], keys: tuple[str, ...], objs: list[dict]) -> None:
         """Fast path: every object is a flat dict with exactly ``keys``."""
-        new = {key: [o[key] for o in objs] for key in keys}  # KeyError before any change
+        # KeyError before any change; one C-level pass: rows as tuples, transposed by zip
+        rows = zip(*map(itemgetter(*keys), objs)) if len(keys) > 1 else [list(map(itemgetter(keys[0]), objs))]
+        new = dict(zip(keys, rows))
         cols, n0 = self.cols, self.n
         for key, values in new.items():
             col = cols.get(key)
@@ -468,8 +471,11 @@ class _McapStream:
                 except RecursionError:
                     self._decode_error(ch, "JSON nested too deep")
             times = good_t
-        if not objs:
-            return
+        if objs:
+            self._json_objects(ch, times, objs)
+
+    def _json_objects(self, ch: _Channel, times: list[int], objs: list[Any]) -> None:
+        """Parsed JSON messages of one channel into its table (flat dicts by the fast path)."""
         table = self._table(ch)
         keys = ch.flat_keys
         if keys is None and isinstance(objs[0], dict) and len(objs[0]) <= self.flat.max_fields and all(
@@ -478,7 +484,7 @@ class _McapStream:
         if keys is not None:
             nk = len(keys)
             try:
-                if all(type(o) is dict and len(o) == nk for o in objs):
+                if set(map(type, objs)) == {dict} and set(map(len, objs)) == {nk}:  # C loops
                     table.add_flat_columns(times, keys, objs)
                     return
             except KeyError:
