@@ -17,29 +17,51 @@ def cli() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "mares_analyze"]
 
 
-def best_process_time(argv: list[str], repeat: int) -> float:
-    """Best wall time of ``argv`` over ``repeat`` runs (stdout/stderr discarded); a failing run raises."""
-    best = float("inf")
+def best_process_time(argv: list[str], repeat: int) -> tuple[float, float]:
+    """Best wall time and best CPU time (user + system, from the child's own rusage) of
+    ``argv`` over ``repeat`` runs (stdout/stderr discarded); a failing run raises. CPU time
+    is the steadier figure on a shared machine: another job's load stretches wall time."""
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
         t = time.perf_counter()
         p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        _, err = p.communicate()
+        err = p.stderr.read()
+        _, status, ru = os.wait4(p.pid, 0)
         dt = time.perf_counter() - t
+        p.returncode = os.waitstatus_to_exitcode(status)
+        p.stderr.close()
         if p.returncode != 0:
             raise RuntimeError(f"{' '.join(argv)} failed ({p.returncode}): {err.decode()[-500:]}")
         best = min(best, dt)
-    return best
+        best_cpu = min(best_cpu, ru.ru_utime + ru.ru_stime)
+    return best, best_cpu
+
+
+def byte_compile() -> None:
+    """Byte-compile mares_logs and the CLI as ``pip install`` does. The peer's package
+    (site-packages) was compiled when it was installed; an editable checkout run with
+    PYTHONDONTWRITEBYTECODE=1 (as on the project's machines) would otherwise compile every
+    module from source in every process, a cost no installed copy has (0.05-0.1 s)."""
+    import compileall
+
+    import mares_analyze  # the CLI package (the repository's cli/ folder)
+    import mares_logs
+
+    for pkg in (mares_logs, mares_analyze):
+        compileall.compile_dir(str(Path(pkg.__file__).parent), quiet=1)
 
 
 def compare(log: Path, peer_code: str, repeat: int, target: float, label: str) -> float:
     """Print and return peer / ours for whole processes: ``mares-analyze ingest LOG -o x.parquet -q``
-    against ``python -c PEER_CODE LOG``."""
+    against ``python -c PEER_CODE LOG``, both byte-compiled (:func:`byte_compile`)."""
+    byte_compile()
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "frame.parquet")
-        ours = best_process_time(cli() + ["ingest", str(log), "-o", out, "-q"], repeat)
-    peer = best_process_time([sys.executable, "-c", peer_code, str(log)], repeat)
-    ratio = peer / ours
+        ours, ours_cpu = best_process_time(cli() + ["ingest", str(log), "-o", out, "-q"], repeat)
+    peer, peer_cpu = best_process_time([sys.executable, "-c", peer_code, str(log)], repeat)
+    ratio, ratio_cpu = peer / ours, peer_cpu / ours_cpu
     print(f"whole process, best of {repeat}: peer {label} {peer:.2f} s, "
-          f"'mares-analyze ingest LOG -o frame.parquet' {ours:.2f} s: ratio {ratio:.1f}x "
-          f"(target >= {target:g}: {'met' if ratio >= target else 'NOT MET'})")
+          f"'mares-analyze ingest LOG -o frame.parquet' {ours:.2f} s: ratio {ratio:.1f}x wall "
+          f"(target >= {target:g}: {'met' if ratio >= target else 'NOT MET'}); "
+          f"CPU time {peer_cpu:.2f} s vs {ours_cpu:.2f} s: {ratio_cpu:.1f}x")
     return ratio

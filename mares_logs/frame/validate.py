@@ -61,8 +61,8 @@ def problems(frame: Frame) -> list[str]:
                                f"physical bounds [{lo}, {hi}], first {values[i]:.6g} at t={t_at:.3f} s")
         else:
             if col.allowed is not None:
-                present = series.dropna()
-                bad_values = sorted(set(present.astype(str)) - set(col.allowed))
+                present = series.dropna().unique()  # a few distinct values in 10^5 rows
+                bad_values = sorted({str(v) for v in present} - set(col.allowed))
                 if bad_values:
                     out.append(f"column '{name}' has values {bad_values[:5]} not in {list(col.allowed)}")
     ev = frame.events
