@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -362,11 +361,7 @@ def preset_paths() -> list[Path]:
 def presets() -> list[Mapping]:
     out = []
     for p in preset_paths():
-        try:
-            data = tomllib.loads(p.read_text(encoding="utf-8"))
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"{p}: invalid TOML in built-in preset ({exc})") from None
-        out.append(mapping_from_dict(data, f"preset {p.name}"))
+        out.append(mapping_from_dict(config.read_toml(p), f"preset {p.name}"))
     return out
 
 

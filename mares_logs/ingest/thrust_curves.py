@@ -15,12 +15,13 @@ see :func:`clip_voltage`). Between PWM points: linear.
 from __future__ import annotations
 
 import functools
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
+from ..config import read_toml
 from ..errors import ConfigError
 
 #: ESC neutral (zero thrust; the bench data split reverse/forward here)
@@ -133,12 +134,12 @@ def load_curve(name: str = "t200") -> VoltageCurve:
         known = sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
         raise ConfigError(f"unknown thrust curve '{name}' (shipped: {', '.join(known)})")
     try:
-        d = tomllib.loads(path.read_text(encoding="utf-8"))
+        d = read_toml(Path(str(path)))
         to_n = {"kgf": float(d.get("kgf_to_n", 9.80665)), "N": 1.0}[d.get("force_unit", "N")]
         pwm = np.asarray(d["pwm_us"], dtype=float)
         volt = np.asarray(d["voltage_v"], dtype=float)
         force = np.asarray(d["thrust_kgf" if d.get("force_unit") == "kgf" else "force_n"], dtype=float) * to_n
-    except (KeyError, ValueError, tomllib.TOMLDecodeError) as exc:
+    except (KeyError, ValueError) as exc:
         raise ConfigError(f"{path}: invalid thrust curve file ({exc.__class__.__name__}: {exc})") from None
     if force.shape != (volt.size, pwm.size) or np.any(np.diff(pwm) <= 0) or np.any(np.diff(volt) <= 0):
         raise ConfigError(f"{path}: need increasing pwm_us and voltage_v and one force row per voltage")
