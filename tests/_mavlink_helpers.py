@@ -228,3 +228,33 @@ def dfreader_text_tables(path: Path):
         for c in m.fmt.columns:
             out[m.get_type()][c].append(getattr(m, c))
     return out
+
+
+def record_offsets(data: bytes) -> np.ndarray:
+    """Where each ``[8-byte time][packet]`` record of a clean tlog starts (a plain walk over the
+    declared lengths: independent of the decoder under test)."""
+    pos, p, n = [], 0, len(data)
+    while p + 9 < n:
+        m = p + 8
+        length = data[m + 1] + (8 if data[m] == 0xFE else 12 + (13 if data[m + 2] & 1 else 0))
+        pos.append(p)
+        p = m + length
+    return np.asarray(pos, dtype=np.int64)
+
+
+def replicate_tlog(src: Path, dst: Path, target_bytes: int, period_s: float) -> int:
+    """Write the clean tlog ``src`` into ``dst`` again and again until ``dst`` holds about
+    ``target_bytes``, copy k's timestamps shifted by k * ``period_s``: a log of hundreds of MB
+    built in a second (numpy rewrites the 8-byte times), for memory tests. Returns the number
+    of copies."""
+    data = src.read_bytes()
+    arr = np.frombuffer(data, dtype=np.uint8)
+    idx = record_offsets(data)[:, None] + np.arange(8)
+    us = arr[idx].copy().view(">u8").reshape(-1).astype(np.int64)
+    out = arr.copy()
+    copies = max(1, int(target_bytes) // len(data))
+    with dst.open("wb") as fh:
+        for k in range(copies):
+            out[idx] = (us + int(round(k * period_s * 1e6))).astype(">u8").view(np.uint8).reshape(-1, 8)
+            fh.write(out.tobytes())
+    return copies

@@ -114,6 +114,7 @@ def decode_and_select(path: str | Path, *, mapping=None, format: str | None = No
         defaults = dict(getattr(decoder, "default_options", {}) or {})
         wanted = {**chosen.decoder, **user_opts}
         if {**defaults, **wanted} != {**defaults, **first}:
+            raw = None  # the first pass is not needed any more: never hold two decodes at once
             raw = _decode(decoder, path, wanted, None)
             notes.append(f"decoded again with the preset's decoder options {chosen.decoder}")
     return raw, chosen, notes
@@ -238,6 +239,7 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
         vehicle_name = vehicle_name or (ardu.get("vehicle") or {}).get("name") or ""
     meta = FrameMeta(start_time_unix_s=start_unix, source_path=str(path), source_format=raw.format,
                      mapping=m.name, vehicle=vehicle_name, ingest_report=ingest_report, extra=extra)
+    raw.tables = {}  # nothing below reads them: free what the signals do not hold before assembling
     frame, _ = assemble(result.signals, t0=t0, events=events, meta=meta, start_time_is_unix=False)
     if raw.report.stopped_early:
         notes.append(f"partial: {_damage_sentence(raw.report)}; everything before it was ingested")

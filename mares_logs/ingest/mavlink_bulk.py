@@ -191,14 +191,27 @@ def load_dialect(name: str = "ardupilotmega") -> Dialect:
 # ---------------------------------------------------------------------------------------
 # Framing
 
+#: The most bytes :func:`_plausible_record` reads from a candidate position: its timestamp (8),
+#: the longest packet (255 payload + 10 header + 2 CRC + 13 signature) and the next record's
+#: timestamp and magic byte (9). A block's candidates closer than this to its end wait for the
+#: next block, so a resynchronisation decides exactly as it would on the whole file.
+RESYNC_LOOKAHEAD = 8 + 255 + HEADER_V2 + 2 + SIGNATURE_LEN + 9
+
+
 @dataclass
 class FrameScan:
-    """Where packets start, and what the walk had to skip."""
+    """Where packets start, and what the walk had to skip.
+
+    Also the state carried from one block to the next by :func:`frame_block`: the last framed
+    packet's timestamp (the resynchronisation window) and whether a search for the next
+    plausible record is under way at the start of the next block."""
 
     starts: np.ndarray  # int64 offsets of each packet's magic byte
     garbage_bytes: int = 0
     resyncs: int = 0
     truncated_tail_bytes: int = 0
+    last_us: int | None = None  # timestamp of the last packet framed so far
+    searching: bool = False  # the next block starts inside garbage (search from its first byte)
 
 
 def _packet_len(buf: bytes, m: int, n: int) -> int:
@@ -246,8 +259,89 @@ def _plausible_record(buf: bytes, p: int, n: int, dialect: Dialect, last_us: int
     return ok
 
 
+@dataclass
+class _Links:
+    """Every byte of a block that could be a magic byte, with where its packet would end and
+    which candidate starts the record after it (-1: the chain breaks there)."""
+
+    cand: np.ndarray  # int64 offsets of candidate magic bytes
+    end: np.ndarray  # int64 start of the record after each candidate's packet
+    complete: np.ndarray  # bool: the packet (and its header) lies inside the block
+    nxt: list  # index of the next record's candidate, or -1 (a list: the walk's hot lookup)
+
+
+#: At most this many candidate magic bytes are linked at once (about 100 bytes of arrays and
+#: list each): a block made of nothing but 0xFD/0xFE bytes is framed in windows holding this
+#: many candidates instead of costing ~100x its size.
+MAX_CANDIDATES = 1 << 19
+_SCAN_SLICE = 1 << 20  # bytes compared at once when looking for candidates
+
+
+def _candidates(arr: np.ndarray, limit: int) -> np.ndarray:
+    """Offsets (>= 8) of the bytes that could be a magic byte, at most ``limit + 1`` of them,
+    found one slice at a time (the comparisons' temporaries stay small)."""
+    parts, count = [], 0
+    for a in range(8, arr.size, _SCAN_SLICE):
+        s = arr[a:a + _SCAN_SLICE]
+        c = np.flatnonzero((s == MAGIC_V1) | (s == MAGIC_V2)).astype(np.int64)
+        c += a
+        parts.append(c)
+        count += c.size
+        if count > limit:
+            break
+    return np.concatenate(parts) if parts else np.zeros(0, np.int64)
+
+
+def _links(arr: np.ndarray, cand: np.ndarray) -> _Links:
+    """The links of every candidate packet start, computed for the whole window at once."""
+    n = arr.size
+    if cand.size == 0:
+        return _Links(cand, cand, np.zeros(0, bool), [])
+    last = n - 1  # header bytes of a packet cut by the end read as the last byte (never used:
+    # such a packet is not complete)
+    v2 = arr[cand] == MAGIC_V2
+    plen = arr[np.minimum(cand + 1, last)].astype(np.int64)
+    signed = (arr[np.minimum(cand + 2, last)] & IFLAG_SIGNED) != 0
+    length = np.where(v2, plen + HEADER_V2 + 2 + np.where(signed, SIGNATURE_LEN, 0), plen + HEADER_V1 + 2)
+    del v2, plen, signed
+    end = cand + length
+    del length
+    complete = (end <= n) & (cand + 2 < n)
+    nxt = np.searchsorted(cand, end + 8)
+    nxt_c = np.minimum(nxt, cand.size - 1)
+    # a link exists when the next record starts with a candidate whose packet is complete
+    linked = complete & (nxt < cand.size) & (cand[nxt_c] == end + 8) & complete[nxt_c]
+    del nxt_c
+    nxt_l = np.where(linked, nxt, -1).tolist()  # the only per-packet Python list
+    return _Links(cand, end, complete, nxt_l)
+
+
 def frame_tlog(buf: bytes, dialect: Dialect) -> FrameScan:
-    """Walk ``[8-byte BE µs time][packet]`` records; resynchronise after garbage.
+    """Walk ``[8-byte BE µs time][packet]`` records of a whole file; resynchronise after
+    garbage (:func:`frame_block` with the file as one final block)."""
+    scan = FrameScan(starts=np.zeros(0, np.int64))
+    view, off, starts = memoryview(buf), 0, []
+    while True:
+        s, used, whole = frame_block(view[off:], dialect, scan, final=True)
+        starts.append(s + off)
+        off += used
+        if whole:
+            break
+    scan.starts = np.concatenate(starts)
+    return scan
+
+
+def frame_block(buf: bytes | bytearray | memoryview, dialect: Dialect, scan: FrameScan,
+                final: bool) -> tuple[np.ndarray, int, bool]:
+    """Frame one block of a tlog: (packet starts in ``buf``, bytes of ``buf`` settled, whether
+    the whole block was looked at).
+
+    The bytes after the settled part (a record cut by the block's end, or candidates of a
+    resynchronisation too close to the end to be judged) are to be prepended to the next block;
+    ``scan`` carries the counters and the walk's state, so framing a file block by block gives
+    exactly what framing it whole gives. ``final``: ``buf`` ends where the file ends. A block
+    with more than :data:`MAX_CANDIDATES` candidate magic bytes is framed only up to the first
+    candidate past them (the third value is False): call again with the unsettled rest.
 
     Every byte that could be a magic byte is a candidate packet start; for all of them at
     once, numpy computes where the packet would end and which candidate would start the
@@ -258,61 +352,61 @@ def frame_tlog(buf: bytes, dialect: Dialect) -> FrameScan:
     searched forward for the next position holding a plausible timestamp and a packet
     with a valid CRC.
     """
-    n = len(buf)
-    scan = FrameScan(starts=np.zeros(0, np.int64))
-    if n < 9:
-        scan.truncated_tail_bytes = n
-        return scan
     arr = np.frombuffer(buf, dtype=np.uint8)
-    body = arr[8:]
-    cand = np.flatnonzero((body == MAGIC_V1) | (body == MAGIC_V2)).astype(np.int64) + 8
-    pad = np.concatenate([arr, np.zeros(3, np.uint8)])  # header bytes of a packet cut at EOF
-    v2 = pad[cand] == MAGIC_V2
-    length = np.where(v2, pad[cand + 1].astype(np.int64) + HEADER_V2 + 2
-                      + np.where(pad[cand + 2] & IFLAG_SIGNED, SIGNATURE_LEN, 0),
-                      pad[cand + 1].astype(np.int64) + HEADER_V1 + 2)
-    end = cand + length  # start of the next record
-    complete = (end <= n) & (cand + 2 < n)
-    nxt = np.searchsorted(cand, end + 8)
-    nxt_c = np.minimum(nxt, max(cand.size - 1, 0))
-    # a link exists when the next record starts with a candidate whose packet is complete
-    linked = complete & (nxt < cand.size) & (cand[nxt_c] == end + 8) & complete[nxt_c] \
-        if cand.size else complete
-    nxt_l = np.where(linked, nxt, -1).tolist()  # the only per-packet Python list
-    del v2, length, nxt_c, linked, nxt, pad
-
+    cand = _candidates(arr, MAX_CANDIDATES)
+    whole = cand.size <= MAX_CANDIDATES
+    if not whole:  # a window of the block; the rest is framed by the next call
+        arr, cand, final = arr[:int(cand[MAX_CANDIDATES])], cand[:MAX_CANDIDATES], False
+    n = arr.size
+    lk = _links(arr, cand)
+    cand, end, complete, nxt_l = lk.cand, lk.end, lk.complete, lk.nxt
+    ncand = cand.size
+    # resynchronisation candidates at or after this position are judged in the next block
+    limit = n if final else n - RESYNC_LOOKAHEAD
     out: list[int] = []
     append = out.append
     p = 0
-    last_us: int | None = None
-    ncand = cand.size
-    while p + 8 < n:
-        i = int(np.searchsorted(cand, p + 8))
-        cut = False
-        if i < ncand and cand[i] == p + 8:
-            if complete[i]:
-                while True:  # follow the chain (the hot loop: one list lookup per packet)
-                    append(i)
-                    j = nxt_l[i]
-                    if j < 0:
-                        break
-                    i = j
-                p = int(end[i])
-                continue
-            cut = True  # a packet running past the end of the file
+    searching, first, cut = scan.searching, 0, False  # first: the earliest candidate record start
+    while True:
+        if not searching:
+            if p + 8 >= n:
+                break
+            i = int(np.searchsorted(cand, p + 8))
+            if i < ncand and cand[i] == p + 8:
+                if complete[i]:
+                    while True:  # follow the chain (the hot loop: one list lookup per packet)
+                        append(i)
+                        j = nxt_l[i]
+                        if j < 0:
+                            break
+                        i = j
+                    p = int(end[i])
+                    continue
+                if not final:  # a record cut by the block's end: carried to the next block
+                    break
+                cut = True  # a packet running past the end of the file
+            searching, first = True, p + 1
         # garbage, or a cut-off packet: search forward for the next plausible record
         if out:
             s0 = int(cand[out[-1]])
-            last_us = int.from_bytes(buf[s0 - 8:s0], "big")
+            scan.last_us = int.from_bytes(buf[s0 - 8:s0], "big")
         found = -1
-        k = int(np.searchsorted(cand, p + 9))
+        k = int(np.searchsorted(cand, first + 8))
         while k < ncand:
             c = int(cand[k]) - 8
-            if _plausible_record(buf, c, n, dialect, last_us):
+            if c >= limit:
+                break
+            if _plausible_record(buf, c, n, dialect, scan.last_us):
                 found = c
                 break
             k += 1
+        if found < 0 and not final:  # judge the rest in the next block, with more bytes
+            resume = max(first, limit)
+            scan.garbage_bytes += resume - p
+            p = resume
+            break
         scan.resyncs += 1
+        searching = False
         if found < 0:
             if cut:
                 scan.truncated_tail_bytes += n - p
@@ -322,10 +416,14 @@ def frame_tlog(buf: bytes, dialect: Dialect) -> FrameScan:
             break
         scan.garbage_bytes += found - p
         p = found
-    if p < n:  # fewer than 9 bytes left: a record cut inside its timestamp
+    if final and p < n:  # fewer than 9 bytes left: a record cut inside its timestamp
         scan.truncated_tail_bytes += n - p
-    scan.starts = cand[np.asarray(out, dtype=np.int64)] if out else np.zeros(0, np.int64)
-    return scan
+    if out:
+        s0 = int(cand[out[-1]])
+        scan.last_us = int.from_bytes(buf[s0 - 8:s0], "big")
+    scan.searching = searching
+    starts = cand[np.asarray(out, dtype=np.int64)] if out else np.zeros(0, np.int64)
+    return starts, (n if final else p), whole
 
 
 # ---------------------------------------------------------------------------------------
@@ -400,8 +498,11 @@ def check_crc(arr: np.ndarray, pk: Packets, dialect: Dialect) -> tuple[np.ndarra
     return known, ok
 
 
-def decode_payloads(arr: np.ndarray, pk: Packets, lay: MessageLayout) -> dict[str, np.ndarray]:
-    """All payloads of one message type -> {field: column} (declared field order).
+def payload_columns(arr: np.ndarray, pk: Packets, lay: MessageLayout):
+    """Yield (field, column) for all payloads of one message type, in declared field order
+    (arrays flattened to ``name[i]``): char fields decoded to ``str``, numbers as views in
+    their wire type into one fresh buffer, for the caller to widen or cast into place
+    (:func:`wide_dtype`), so a large file's blocks need no intermediate copy per field.
 
     Payloads shorter than the layout (MAVLink 2 trailing-zero truncation, MAVLink 1
     without extensions) are zero-padded, longer ones cut, as pymavlink does.
@@ -414,17 +515,32 @@ def decode_payloads(arr: np.ndarray, pk: Packets, lay: MessageLayout) -> dict[st
         sub[np.arange(lay.size)[None, :] >= pk.plen[short][:, None]] = 0
         raw[short] = sub
     rec = raw.view(lay.dtype).reshape(n)
-    out: dict[str, np.ndarray] = {}
     for name in lay.fieldnames:
         col = rec[name]
         if name in lay.char_fields:
-            out[name] = decode_chars(col)
+            yield name, decode_chars(col)
         elif name in lay.array_lengths:
             for i in range(lay.array_lengths[name]):
-                out[f"{name}[{i}]"] = _widen(col[:, i])
+                yield f"{name}[{i}]", col[:, i]
         else:
-            out[name] = _widen(col)
-    return out
+            yield name, col
+
+
+def decode_payloads(arr: np.ndarray, pk: Packets, lay: MessageLayout) -> dict[str, np.ndarray]:
+    """All payloads of one message type -> {field: column} (declared field order), numbers
+    widened (:func:`_widen`)."""
+    return {name: col if col.dtype == object else _widen(col)
+            for name, col in payload_columns(arr, pk, lay)}
+
+
+def wide_dtype(dtype: np.dtype) -> np.dtype:
+    """The dtype a decoded column has: float64 for floats (exactly what pymavlink's Python
+    floats hold), integers in native byte order, str as objects."""
+    if dtype.kind == "f":
+        return np.dtype(np.float64)
+    if dtype.kind == "O":
+        return dtype
+    return dtype.newbyteorder("=")
 
 
 def _widen(col: np.ndarray) -> np.ndarray:
