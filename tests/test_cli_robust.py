@@ -69,3 +69,72 @@ def test_non_utf8_toml_is_invalid_toml(tmp_path, capsys, option):
     bad = tmp_path / "bad.toml"
     bad.write_bytes(b'name = "\xff\xfe"\n')
     _one_line_error(capsys, ["fdi", str(LOG), option, str(bad)], "invalid TOML", "bad.toml")
+
+
+ENDLESS = "/dev/zero"
+
+
+@pytest.mark.skipif(not os.path.exists(ENDLESS), reason="needs /dev/zero")
+@pytest.mark.parametrize("fmt", ["tlog", "mcap", "dataflash"])
+@pytest.mark.parametrize("cmd", [["info"], ["ingest"], ["fdi"], ["ingest", "--raw", "ATTITUDE"]])
+def test_a_forced_format_on_an_endless_stream_is_refused(capsys, cmd, fmt):
+    """--format skips content detection; it must not skip the regular-file check (issue 17
+    item 6: `info --format tlog /dev/zero` used to read until MemoryError)."""
+    _one_line_error(capsys, [*cmd, "--format", fmt, ENDLESS], ENDLESS, "character device")
+
+
+@pytest.mark.parametrize("fmt", ["tlog", "dataflash", "rosbag1", "ulog", "csv"])
+def test_a_forced_format_on_a_fifo_is_refused(tmp_path, capsys, fmt):
+    fifo = tmp_path / "dive.log"
+    os.mkfifo(fifo)
+    _one_line_error(capsys, ["info", "--format", fmt, str(fifo)], "FIFO", str(fifo))
+
+
+@pytest.mark.skipif(not os.path.exists(ENDLESS), reason="needs /dev/zero")
+def test_each_decoder_refuses_an_endless_stream_itself():
+    """Called from Python, past the CLI's checks: every decoder this module owns checks too
+    (the MCAP decoder is reached only through ingest's check here)."""
+    from mares_logs.errors import InputError
+    from mares_logs.ingest import registry
+
+    for dec in registry.decoders():
+        if dec.name == "mcap":
+            continue
+        with time_limit(30), pytest.raises(InputError, match="character device"):
+            dec.decode(Path(ENDLESS))
+
+
+def test_a_growing_tlog_is_read_up_to_its_size_when_opened(tmp_path, monkeypatch):
+    """Bytes appended while the file is read (a log still being written) are not read: the
+    result is the file as it was when opened, not more and not a half record."""
+    from mares_logs.ingest import mavlink_bulk as mb
+    from mares_logs.ingest.tlog import decode_tlog
+
+    p = tmp_path / "growing.tlog"
+    p.write_bytes(LOG.read_bytes())
+    before = decode_tlog(p)
+    real = mb.frame_block
+
+    def grow(*a, **k):  # another writer appends between the reader's blocks
+        with p.open("ab") as fh:
+            fh.write(LOG.read_bytes()[:10_000])
+        return real(*a, **k)
+
+    monkeypatch.setattr(mb, "frame_block", grow)
+    during = decode_tlog(p, block_bytes=65536)
+    assert p.stat().st_size > LOG.stat().st_size + 10_000
+    assert during.report.to_dict() == before.report.to_dict()
+    assert {n: len(t) for n, t in during.tables.items()} == {n: len(t) for n, t in before.tables.items()}
+
+
+def test_open_input_file_reads_only_the_size_at_opening(tmp_path):
+    from mares_logs.paths import open_input_file, read_input_file
+
+    p = tmp_path / "log.bin"
+    p.write_bytes(b"a" * 100)
+    fh, size = open_input_file(p)
+    with fh:
+        with p.open("ab") as w:
+            w.write(b"b" * 50)
+        assert size == 100 and fh.read(size) == b"a" * 100
+    assert read_input_file(p) == b"a" * 100 + b"b" * 50

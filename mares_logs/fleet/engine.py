@@ -82,10 +82,14 @@ def _fetch(log: str, tmp: str) -> tuple[Path, str]:
     """(local path, sha256) of the log: read once, hashed while read."""
     h = hashlib.sha256()
     if not is_url(log):
+        from ..paths import open_input_file
+
         p = Path(log)
-        with p.open("rb") as fh:
-            while block := fh.read(1 << 20):
+        fh, left = open_input_file(p, what="log file")  # a FIFO in the folder is refused, not waited on
+        with fh:
+            while left > 0 and (block := fh.read(min(1 << 20, left))):
                 h.update(block)
+                left -= len(block)
         return p, h.hexdigest()
     import fsspec
 

@@ -93,7 +93,10 @@ def decode_and_select(path: str | Path, *, mapping=None, format: str | None = No
     known once the preset is chosen; when they differ from the options used for the
     first pass, the file is decoded again with them (said in the notes).
     """
-    path = Path(path)
+    from ..paths import check_input_file
+
+    # also when the format is given: a FIFO, a device (/dev/zero) or a socket is never read
+    path = check_input_file(path, what="log file", allow_dir=True)
     decoder = registry.decoder_by_name(format) if format else registry.detect(path)
     notes = [f"format: {decoder.name}" + (" (given)" if format else " (detected from content)")]
     user_opts = dict(decoder_options or {})

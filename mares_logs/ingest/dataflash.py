@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..paths import open_input_file, read_input_file
 from .mavlink_bulk import byte_rows, group_by
 from .raw import Decoder, DecodeReport, RawLog, RawTable
 
@@ -191,10 +192,7 @@ def _columns(rec: np.ndarray, f: _Format) -> dict[str, np.ndarray]:
 
 def decode_dataflash(path: str | Path, progress=None) -> RawLog:
     path = Path(path)
-    try:
-        buf = path.read_bytes()
-    except OSError as exc:
-        raise LogFormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    buf = read_input_file(path, error=LogFormatError, what="log file")  # up to its size when opened; no FIFO or device
     report = DecodeReport()
     offs_l, vers_l, formats, garbage, resyncs = _walk(buf, report)
     if progress:
@@ -355,10 +353,7 @@ def decode_dataflash_text(path: str | Path, progress=None) -> RawLog:
     """The text form of DataFlash logs (``.log``: ``NAME, v1, v2, ...`` lines, FMT lines
     first), as pymavlink's DFReader_text reads it; values are already scaled in text."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8", errors="replace")
-    except OSError as exc:
-        raise LogFormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    text = read_input_file(path, error=LogFormatError, what="log file").decode("utf-8", errors="replace")
     report = DecodeReport()
     delim = ", " if "FMT, " in text[:4096] else ","
     formats: list[_Format] = [_Format(FMT_TYPE, "FMT", None, "BBnNZ",
@@ -456,7 +451,8 @@ class DataFlashDecoder(Decoder):
         if unknown:
             raise ConfigError(f"{path}: unknown dataflash option(s) {', '.join(sorted(unknown))} "
                               "(this decoder takes none)")
-        with open(path, "rb") as fh:
+        fh, _ = open_input_file(path, error=LogFormatError, what="log file")
+        with fh:
             head = fh.read(4096)
         if not head.startswith(HEAD) and self.sniff(path, head):
             return decode_dataflash_text(path, progress=progress)

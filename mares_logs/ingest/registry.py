@@ -37,7 +37,7 @@ def decoder_by_name(name: str) -> Decoder:
 
 def detect(path: str | Path) -> Decoder:
     """The decoder for ``path``, by content; raises a one-line error naming the file."""
-    from ..paths import check_input_file
+    from ..paths import check_input_file, open_input_file
 
     path = check_input_file(path, what="log file", allow_dir=True)  # no FIFO (would block), loops named
     if path.is_dir():
@@ -47,8 +47,9 @@ def detect(path: str | Path) -> Decoder:
                                  "with .db3 files, or a folder of only .csv / .parquet tables); give the "
                                  "log file itself")
         return found[0]
+    fh, _ = open_input_file(path, what="log file")
     try:
-        with path.open("rb") as fh:
+        with fh:
             head = fh.read(4096)
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror or exc})") from None

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..paths import check_input_file, open_input_file
 from .mcap_decoder import _Flattener, _TableBuilder
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
@@ -319,7 +320,8 @@ class _Ros1Bag:
             self.report.notes.append(f"cut chunk at byte {offset}: {kept} complete message(s) before the cut kept")
 
     def run(self) -> RawLog:
-        with self.path.open("rb") as fh:
+        fh, self.size = open_input_file(self.path, error=LogFormatError, what="log file")  # read up to that size
+        with fh:
             if fh.read(len(ROS1_MAGIC)) != ROS1_MAGIC:
                 raise LogFormatError(f"{self.path}: not a ROS 1 bag (version 2.0 expected; bad magic)")
             pos = len(ROS1_MAGIC)
@@ -348,7 +350,7 @@ class _Ros1Bag:
                     self._stop(pos, f"record of {dl} bytes runs past the end of the file ({self.size} bytes): "
                                     "truncated or corrupted")
                     if hdr.get("op", b"")[:1] == bytes([OP_CHUNK]) and dl <= MAX_RECORD_BYTES:
-                        self._partial_chunk(hdr, fh.read(), pos)
+                        self._partial_chunk(hdr, fh.read(max(0, self.size - (pos + 8 + hl))), pos)
                     break
                 op = hdr.get("op", b"")[:1]
                 if op and op[0] == OP_INDEX_DATA:  # index records: not needed, skip without reading
@@ -375,7 +377,8 @@ class Ros1BagDecoder(Decoder):
 
     def decode(self, path: Path, options: dict[str, Any] | None = None, progress=None) -> RawLog:
         path = Path(path)
-        opts = _options(options, path, "ROS 1 bag")
+        opts = _options(options, path, "ROS 1 bag")  # options first: a wrong option is named whatever the path
+        path = check_input_file(path, error=LogFormatError, what="log file", allow_dir=True)
         if path.is_dir():
             raise LogFormatError(f"{path}: is a directory; a ROS 1 bag is one .bag file")
         try:
@@ -582,8 +585,11 @@ class Ros2BagDecoder(Decoder):
         from rosbags.typesys import Stores, get_typestore
 
         path = Path(path)
-        opts = _options(options, path, "ROS 2 bag")
+        opts = _options(options, path, "ROS 2 bag")  # options first: a wrong option is named whatever the path
+        path = check_input_file(path, error=LogFormatError, what="log file", allow_dir=True)
         files = _db3_files(path)
+        for db in files:  # a FIFO or device named *.db3 would block SQLite
+            check_input_file(db, error=LogFormatError, what="ROS 2 .db3 file")
         if not files:
             mcaps = sorted(path.glob("*.mcap")) if path.is_dir() else []
             hint = f" (it has MCAP storage: give {mcaps[0]} itself)" if mcaps else ""

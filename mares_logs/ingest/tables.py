@@ -34,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ConfigError, LogFormatError
+from ..paths import check_input_file
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 TIME_CANDIDATES = ("t_s", "time_s", "t", "time", "timestamp", "stamp", "time_unix_s", "datetime", "date_time")
@@ -208,7 +209,8 @@ class TableDecoder(Decoder):
 
     def decode(self, path: Path, options: dict[str, Any] | None = None, progress=None) -> RawLog:
         path = Path(path)
-        opts = _options(options, path)
+        opts = _options(options, path)  # options first: a wrong option is named whatever the path
+        path = check_input_file(path, error=LogFormatError, what="log file", allow_dir=True)
         files = table_files(path)
         if not files:
             raise LogFormatError(f"{path}: no .csv or .parquet file in this folder")

@@ -30,7 +30,6 @@ work, not several times the file (the result is the same for every block size).
 
 from __future__ import annotations
 
-import os
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
-from ..paths import check_input_file
+from ..paths import open_input_file
 from . import mavlink_bulk as mb
 from .raw import Decoder, DecodeReport, RawLog, RawTable
 
@@ -201,13 +200,10 @@ def _frame_file(path: Path, dia: mb.Dialect, col: _Collected, block_bytes: int,
     carried to the next one."""
     block_bytes = max(int(block_bytes), MIN_BLOCK_BYTES)
     scan = mb.FrameScan(starts=np.zeros(0, np.int64))
-    try:
-        fh = path.open("rb", buffering=0)
-    except OSError as exc:
-        raise LogFormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    fh, size = open_input_file(path, error=LogFormatError, what="log file")  # no FIFO or device: it would never end
     done = 0
     with fh:
-        size = col.size = os.fstat(fh.fileno()).st_size
+        col.size = size
         carry = b""
         while True:
             want = min(block_bytes, size - done)
@@ -315,7 +311,6 @@ def decode_tlog(path: str | Path, dialect: str = "ardupilotmega", system: int | 
     system = _source_option(path, "system", system)
     component = _source_option(path, "component", component)
     dia = mb.load_dialect(dialect)
-    path = check_input_file(path, what="log file")  # no FIFO or device: it would never end
     col = _Collected()
     scan, n_read = _frame_file(path, dia, col, block_bytes, progress)
     report = DecodeReport()

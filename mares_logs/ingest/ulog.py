@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..paths import open_input_file
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 MAGIC = b"ULog\x01\x12\x35"
@@ -45,7 +46,8 @@ class _Tracked(io.RawIOBase):
 
     def read(self, n: int = -1) -> bytes:
         pos = self.fh.tell()
-        b = self.fh.read(n)
+        left = max(0, self.size - pos)  # never past the size at opening (a file still growing)
+        b = self.fh.read(left if n is None or n < 0 else min(n, left))
         if n is not None and n > 0 and 0 < len(b) < n and self.short_at is None:
             self.short_at = pos
         return b
@@ -136,11 +138,11 @@ class UlogDecoder(Decoder):
 
         path = Path(path)
         opts = _options(options, path)
-        size = path.stat().st_size
+        fh, size = open_input_file(path, error=LogFormatError, what="log file")  # no FIFO or device
         rep = DecodeReport()
         printed = io.StringIO()
         try:
-            with path.open("rb") as fh, contextlib.redirect_stdout(printed):
+            with fh, contextlib.redirect_stdout(printed):
                 tracked = _Tracked(fh, size)
                 ulog = ULog(tracked, message_name_filter_list=list(opts["topics"]) if opts["topics"] else None)
         except ULogException as exc:
