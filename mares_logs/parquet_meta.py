@@ -13,13 +13,17 @@ from .errors import InputError
 
 
 def write_table(table: pa.Table, path: str | Path) -> None:
-    """Write ``table`` to ``path`` (zstd). Dictionary encoding only for text columns: on
-    float signals (nearly all distinct) pyarrow tries a dictionary page, gives up and falls
-    back, which made writing a 1-h frame 3-4x slower and the file larger (measured on the
-    MCAP benchmark frame: 0.33 s, 12.9 MB with dictionaries everywhere; 0.09 s, 10.7 MB)."""
+    """Write ``table`` to ``path`` (zstd). Float columns use the BYTE_STREAM_SPLIT encoding
+    (made for floating-point data: zstd then finds the repeated exponent bytes) and no
+    dictionary; text columns a dictionary. Measured on the 1-h benchmark tlog's frame
+    (180,000 rows x 25 columns): 0.09 s and 2.6 MB -> 0.06 s and 1.1 MB, read back equal.
+    With dictionaries tried on every column (pyarrow's default) the MCAP benchmark frame took
+    0.33 s: on float signals, nearly all distinct, it builds a dictionary and then gives up."""
     text = [f.name for f in table.schema
             if pa.types.is_string(f.type) or pa.types.is_large_string(f.type) or pa.types.is_dictionary(f.type)]
-    pq.write_table(table, path, compression="zstd", use_dictionary=text or False)
+    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    pq.write_table(table, path, compression="zstd", use_dictionary=text or False,
+                   use_byte_stream_split=floats or False)
 
 
 def read_with_meta(path: str | Path, key: bytes, what: str) -> tuple[pa.Table, dict[str, Any]]:

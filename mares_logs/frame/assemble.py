@@ -148,34 +148,62 @@ class AssemblyReport:
         return out
 
 
-def _clean(sig: Signal) -> tuple[np.ndarray, np.ndarray, TimeReport]:
-    t = np.asarray(sig.t, dtype=float)
-    v = np.asarray(sig.values)
-    if t.shape != v.shape[:1]:
-        raise InputError(f"signal '{sig.column}': {t.size} times but {len(v)} values")
-    rep = TimeReport(samples_in=int(t.size) + int(sig.time_outliers or 0),
-                     outlier_times=int(sig.time_outliers or 0))
+@dataclass
+class _CleanTime:
+    """How one time array is cleaned: the kept times, which samples they are (None: all, in
+    order) and what was changed. Signals of one table share their time array (16 per-motor
+    columns of SERVO_OUTPUT_RAW), so this is worked out once per array."""
+
+    t: np.ndarray
+    index: np.ndarray | None
+    nonfinite_time: int = 0
+    backwards_steps: int = 0
+    duplicate_times: int = 0
+
+
+def _clean_time(t_in: np.ndarray) -> _CleanTime:
+    t = np.asarray(t_in, dtype=float)
+    idx = None
+    out = _CleanTime(t, None)
     finite = np.isfinite(t)
     if not finite.all():
-        rep.nonfinite_time = int((~finite).sum())
-        t, v = t[finite], v[finite]
+        out.nonfinite_time = int((~finite).sum())
+        idx = np.flatnonzero(finite)
+        t = t[idx]
     if t.size > 1:
-        d = np.diff(t)
-        back = int((d < 0).sum())
+        back = int((t[1:] < t[:-1]).sum())
         if back:
-            rep.backwards_steps = back
+            out.backwards_steps = back
             order = np.argsort(t, kind="stable")
-            t, v = t[order], v[order]
+            idx = order if idx is None else idx[order]
+            t = t[order]
         # keep the last sample of each run of equal times
         keep = np.ones(t.size, dtype=bool)
         keep[:-1] = t[1:] != t[:-1]
         if not keep.all():
-            rep.duplicate_times = int((~keep).sum())
-            t, v = t[keep], v[keep]
+            out.duplicate_times = int((~keep).sum())
+            idx = np.flatnonzero(keep) if idx is None else idx[keep]
+            t = t[keep]
+    out.t, out.index = t, idx
+    return out
+
+
+def _clean(sig: Signal, cache: dict[int, _CleanTime]) -> tuple[np.ndarray, np.ndarray, TimeReport]:
+    ct = cache.get(id(sig.t))
+    if ct is None:
+        ct = cache[id(sig.t)] = _clean_time(sig.t)
+    v = np.asarray(sig.values)
+    if np.shape(sig.t)[:1] != v.shape[:1]:
+        raise InputError(f"signal '{sig.column}': {np.size(sig.t)} times but {len(v)} values")
+    if ct.index is not None:
+        v = v[ct.index]
+    rep = TimeReport(samples_in=int(np.size(sig.t)) + int(sig.time_outliers or 0),
+                     outlier_times=int(sig.time_outliers or 0), nonfinite_time=ct.nonfinite_time,
+                     backwards_steps=ct.backwards_steps, duplicate_times=ct.duplicate_times)
     if v.dtype.kind == "f":
         rep.nan_values = int(np.isnan(v).sum())
-    rep.samples_out = int(t.size)
-    return t, v, rep
+    rep.samples_out = int(ct.t.size)
+    return ct.t, v, rep
 
 
 def assemble(
@@ -198,11 +226,13 @@ def assemble(
     provenance: dict[str, Provenance] = dict(meta.provenance) if meta else {}
     seen: set[str] = set()
     rates: dict[int, float | None] = {}  # per distinct time array (columns of one table share it)
-    for sig in drop_time_outliers(signals):
+    clean_times: dict[int, _CleanTime] = {}
+    signals = drop_time_outliers(signals)  # (a list: the ids of its time arrays stay valid below)
+    for sig in signals:
         if sig.column in seen:
             raise ConfigError(f"two sources map to column '{sig.column}'")
         seen.add(sig.column)
-        t, v, rep = _clean(sig)
+        t, v, rep = _clean(sig, clean_times)
         report.per_column[sig.column] = rep
         cleaned.append((sig.column, t, v))
         if sig.provenance is not None:
@@ -242,8 +272,8 @@ def assemble(
     texts: dict[str, np.ndarray] = {}
     for name, t, v in cleaned:
         idx = positions.get(id(t))
-        if idx is None:
-            idx = positions[id(t)] = np.searchsorted(grid, t)
+        if idx is None:  # (a table sampled at every grid time needs no search)
+            idx = positions[id(t)] = slice(None) if t.size == grid.size else np.searchsorted(grid, t)
         if kinds[name] == "O":
             out = np.full(grid.size, None, dtype=object)
             out[idx] = v
