@@ -17,6 +17,7 @@ import argparse
 import importlib
 import os
 import pkgutil
+import re
 import sys
 import traceback
 
@@ -76,6 +77,12 @@ def _silence_stdout() -> None:
         pass
 
 
+def one_line(message: str) -> str:
+    """An error message as one printable line: a message quoting damaged input (a library's
+    error text, a schema with NUL bytes and newlines in it) must not break the one-line contract."""
+    return re.sub(r"\s*[\x00-\x1f\x7f]+\s*", " ", message).strip()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -93,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     except MaresError as exc:
         if getattr(args, "verbose", False):
             traceback.print_exc()
-        print(f"mares-analyze: error: {exc}", file=sys.stderr)
+        print(f"mares-analyze: error: {one_line(str(exc))}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("mares-analyze: interrupted", file=sys.stderr)
@@ -104,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug: still one line unless --verbose
         if getattr(args, "verbose", False):
             traceback.print_exc()
-        print(f"mares-analyze: internal error: {exc.__class__.__name__}: {exc} "
+        print(f"mares-analyze: internal error: {exc.__class__.__name__}: {one_line(str(exc))} "
               "(re-run with --verbose for the traceback)", file=sys.stderr)
         return EXIT_ANALYSIS
 

@@ -8,6 +8,21 @@ REPO = Path(__file__).resolve().parents[1]
 REAL_LOGS = REPO.parent / "shared" / "real_logs"
 
 
+def pytest_addoption(parser):
+    parser.addoption("--slow", action="store_true", default=False,
+                     help="also run the long variants (marked 'slow', e.g. the full fuzz suite)")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests marked 'slow' are skipped unless --slow is given (the default run, CI's, stays fast)."""
+    if config.getoption("--slow"):
+        return
+    skip = pytest.mark.skip(reason="long variant: run with --slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO

@@ -138,3 +138,19 @@ def test_open_input_file_reads_only_the_size_at_opening(tmp_path):
             w.write(b"b" * 50)
         assert size == 100 and fh.read(size) == b"a" * 100
     assert read_input_file(p) == b"a" * 100 + b"b" * 50
+
+
+def test_a_damaged_ros2_schema_gives_one_line_not_the_parsers_print(real_logs, tmp_path, capsys):
+    """mcap_ros2's schema parser prints the damaged schema line (NULs and all) to stderr before
+    raising; ingest keeps that out of the terminal (a decode note) and the error is one line."""
+    data = bytearray((real_logs / "ros2-cdr-test.mcap").read_bytes())
+    data[7676:7692] = bytes(16)  # inside a Schema record of the summary section
+    p = tmp_path / "schema.mcap"
+    p.write_bytes(bytes(data))
+    _one_line_error(capsys, ["fdi", str(p), "-q"], str(p))
+
+
+def test_error_messages_are_printed_on_one_line():
+    from cli.main import one_line
+
+    assert one_line("a: bad\nline 2\x00\x00 end\r\n") == "a: bad line 2 end"

@@ -147,3 +147,21 @@ def test_every_format_char_with_random_bodies_equals_dfreader(tmp_path):
     raw = decode_dataflash(p)
     assert set(groups) <= set(ref)
     assert assert_dataflash_equal(raw, ref) >= 200 * 5
+
+
+def test_a_cut_inside_a_record_header_is_reported(tmp_path, repo):
+    """A file ending one or two bytes into a record's 3-byte header was read as intact."""
+    from mares_logs.ingest.dataflash import decode_dataflash
+
+    data = (repo / "sample_logs" / "rov2_healthy.bin").read_bytes()
+    at = data.find(b"\xa3\x95", len(data) // 2)
+    full = decode_dataflash(repo / "sample_logs" / "rov2_healthy.bin").report
+    for keep in (1, 2):
+        p = tmp_path / f"cut{keep}.bin"
+        p.write_bytes(data[:at + keep])
+        rep = decode_dataflash(p).report
+        assert rep.stopped_early and rep.stopped_at_byte == at, rep.to_dict()
+        assert rep.records_read < full.records_read
+    p.write_bytes(data[:at] + b"\x01")  # one stray byte that cannot start a record: garbage
+    rep = decode_dataflash(p).report
+    assert not rep.stopped_early and rep.skipped == {"garbage_bytes": 1}

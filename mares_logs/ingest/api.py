@@ -9,6 +9,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+import re
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,8 +76,15 @@ def _label(vehicle) -> str:
 
 
 def _decode(decoder, path: Path, options: dict[str, Any], progress) -> RawLog:
+    printed = io.StringIO()
     try:
-        return decoder.decode(path, options or None, progress=progress)
+        with _library_prints(printed):
+            raw = decoder.decode(path, options or None, progress=progress)
+        for line in printed.getvalue().splitlines():
+            if line.strip():
+                raw.report.notes.append(f"{decoder.name} decoding printed: "
+                                        + re.sub(r"[\x00-\x1f\x7f]+", " ", line).strip()[:200])
+        return raw
     except MaresError:
         raise
     except RecursionError:  # deeply nested garbage
@@ -82,6 +93,19 @@ def _decode(decoder, path: Path, options: dict[str, Any], progress) -> RawLog:
         # (the chained exception keeps the traceback for --verbose and bug reports)
         raise LogFormatError(f"{path}: the {decoder.name} decoder failed on this file "
                              f"({exc.__class__.__name__}: {str(exc)[:160]}); damaged file?") from exc
+
+
+@contextlib.contextmanager
+def _library_prints(buf: io.StringIO):
+    """Catch what third-party readers print to stderr while decoding (mcap_ros2's schema parser
+    prints the damaged line before raising): it becomes decode notes, not lines around the
+    CLI's one-line error. Only in the main thread: swapping ``sys.stderr`` is process-wide,
+    and fleet workers may decode in threads."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with contextlib.redirect_stderr(buf):
+        yield
 
 
 def decode_and_select(path: str | Path, *, mapping=None, format: str | None = None,

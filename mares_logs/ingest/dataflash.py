@@ -155,6 +155,15 @@ def _walk(buf: bytes, report: DecodeReport):
             break
         garbage += nxt - off
         off = nxt
+    if off < n:  # one or two bytes left: a record header cut off, or garbage
+        if buf[off] == 0xA3 and (off + 1 == n or buf[off + 1] == 0x95):
+            report.stopped_early = True
+            report.stopped_at_byte = off
+            report.stop_reason = (f"a record header at byte {off} is cut off by the end of the file "
+                                  f"({n - off} of 3 bytes); everything before it was decoded")
+        else:
+            garbage += n - off
+            resyncs += 1
     return offs, vers, formats, garbage, resyncs
 
 
