@@ -295,6 +295,137 @@ def bombs_and_chunk_damage(tab: Table, d: Path, rng) -> None:
                 f"rc {rc}, depth {n}/{n_full} {err.strip()[:60]}")
 
 
+TLOG_MEMORY: dict[str, float] = {}
+TLOG_PROBE = """
+import json, resource, sys
+from mares_logs.ingest import mavlink_bulk as mb
+mb.load_dialect()
+from mares_logs.ingest import open_log
+from mares_logs.ingest.tlog import decode_tlog
+def peak_mb():  # VmHWM: this process's own peak (ru_maxrss of a child also carries its parent's, from fork)
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+start = peak_mb()
+if sys.argv[2] == "decode":
+    raw = decode_tlog(sys.argv[1])
+    seen, tables = set(), 0
+    for t in raw.tables.values():
+        for a in (t.t, *t.fields.values()):
+            if id(a) not in seen:
+                seen.add(id(a))
+                tables += a.nbytes
+    out = {"rows": raw.report.records_read, "skipped": raw.report.skipped, "tables_mb": tables / 2**20}
+else:
+    out = {"rows": len(open_log(sys.argv[1]).frame.data)}
+out.update(start_mb=start, peak_mb=peak_mb())
+print(json.dumps(out))
+"""
+
+
+def tlog_memory(tab: Table, d: Path) -> None:
+    cat = ("tlog memory: a generated 400 MB tlog, fresh process (decode peak = its tables + one block's work; "
+           "every packet counted)")
+    from _mavlink_helpers import replicate_tlog
+    from ingest_tlog import build_tlog
+    from test_tlog_memory import ALLOWANCE_BYTES
+
+    from mares_logs.ingest import open_log
+    from mares_logs.ingest.tlog import decode_tlog
+
+    base, big = d / "base.tlog", d / "big.tlog"
+    build_tlog(base, 120.0)  # ArduSub-style: benchmarks/ingest_tlog.py's mix of messages and rates
+    copies = replicate_tlog(base, big, 400e6, 120.0)
+    one, frame_rows = decode_tlog(base).report, len(open_log(base).frame.data)
+    size_mb = big.stat().st_size / 2**20
+    got = {}
+    for what in ("decode", "open_log"):
+        r = subprocess.run([sys.executable, "-c", TLOG_PROBE, str(big), what], capture_output=True, text=True,
+                           timeout=900, cwd=REPO)
+        got[what] = json.loads(r.stdout) if r.returncode == 0 else {"error": r.stderr.strip()[-120:]}
+    dec, ol = got["decode"], got["open_log"]
+    TLOG_MEMORY.update(file_mb=size_mb, **{f"decode_{k}": v for k, v in dec.items() if k.endswith("_mb")},
+                       open_log_peak_mb=ol.get("peak_mb", -1))
+    used = dec.get("peak_mb", 1e9) - dec.get("start_mb", 0)
+    allowance = ALLOWANCE_BYTES / 2**20
+    tab.add(cat, "decode_tlog peak over its start < tables + 10 blocks (tests/test_tlog_memory.py)",
+            used < dec.get("tables_mb", 0) + allowance,
+            f"{used:.0f} MB over start, tables {dec.get('tables_mb', 0):.0f} MB {dec.get('error', '')}")
+    tab.add(cat, "every packet decoded or counted", dec.get("rows") == copies * one.records_read
+            and dec.get("skipped") == {k: copies * v for k, v in one.skipped.items()}, f"{dec}")
+    tab.add(cat, "open_log: the whole frame", ol.get("rows") == copies * frame_rows,
+            f"{ol.get('rows')} rows, expected {copies * frame_rows} {ol.get('error', '')}")
+
+
+def endless_streams(tab: Table, d: Path) -> None:
+    cat = "forced format on an endless stream or FIFO (--format X /dev/zero, a FIFO), a growing file"
+    for cmd in (["info"], ["ingest"], ["fdi"], ["ingest", "--raw", "ATTITUDE"], ["report"]):
+        for fmt in ("tlog", "mcap", "dataflash"):
+            rc, _, err = run([*cmd, "--format", fmt, "/dev/zero", "-q"], timeout_s=30)
+            tab.add(cat, f"{' '.join(cmd)} --format {fmt} /dev/zero",
+                    rc == 2 and "character device" in err and one_line(err), f"rc {rc} {err.strip()[:80]}")
+    fifo = d / "dive.tlog"
+    os.mkfifo(fifo)
+    for fmt in ("tlog", "mcap", "dataflash", "rosbag1", "ulog", "csv"):
+        rc, _, err = run(["info", "--format", fmt, fifo, "-q"], timeout_s=30)
+        tab.add(cat, f"info --format {fmt} FIFO", rc == 2 and "FIFO" in err and one_line(err),
+                f"rc {rc} {err.strip()[:80]}")
+    from mares_logs.ingest import mavlink_bulk as mb
+    from mares_logs.ingest.tlog import decode_tlog
+
+    src = REPO / "sample_logs" / "healthy_dive.tlog"
+    grow = d / "growing.tlog"
+    shutil.copyfile(src, grow)
+    before = decode_tlog(grow).report.to_dict()
+    real = mb.frame_block
+
+    def appending(*a, **k):  # another writer appends between the reader's blocks
+        with grow.open("ab") as fh:
+            fh.write(src.read_bytes()[:10_000])
+        return real(*a, **k)
+
+    mb.frame_block = appending
+    try:
+        during = decode_tlog(grow, block_bytes=65536).report.to_dict()
+    finally:
+        mb.frame_block = real
+    tab.add(cat, "a tlog growing while read: read up to its size when opened", during == before, f"{during}")
+
+
+FUZZ: dict[str, float] = {}
+
+
+def fuzz(tab: Table, d: Path) -> None:
+    cat = ("fuzz: info + fdi on damaged MCAP / tlog / DataFlash, samples and real logs (cuts, flips, zeros, "
+           "garbage, duplicated ranges): exit 0/1/2, one-line errors, damage reported, cuts keep the intact prefix")
+    from concurrent.futures import ThreadPoolExecutor
+
+    from _fuzz_helpers import PEAK_LIMIT_MB, REAL_LOGS, SLOW_SOURCES
+
+    cases = 10
+    sources = [s for s in SLOW_SOURCES if not s.startswith("real:") or REAL_LOGS.is_dir()]
+
+    def worker(src: str) -> dict:
+        r = subprocess.run([sys.executable, str(REPO / "tests" / "_fuzz_helpers.py"), src, str(SEED), str(cases)],
+                           capture_output=True, text=True, timeout=1800, cwd=REPO)
+        if r.returncode:
+            return {"source": src, "failures": [r.stderr.strip()[-120:]], "bad_cases": list(range(cases)),
+                    "peak_mb": -1}
+        return json.loads(r.stdout.strip().splitlines()[-1])
+
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        results = list(ex.map(worker, sources))
+    for res in results:
+        msgs = {int(f.split(" case ")[1].split()[0]): f for f in res["failures"] if " case " in f}
+        for k in range(cases):
+            ok = k not in res["bad_cases"] and 0 < res["peak_mb"] < PEAK_LIMIT_MB
+            tab.add(cat, f"{res['source']} case {k}", ok, msgs.get(k, f"peak {res['peak_mb']:.0f} MB"))
+        FUZZ[res["source"]] = res["peak_mb"]
+    FUZZ["limit"] = PEAK_LIMIT_MB
+
+
 def render(tab: Table, seconds: float, peak_mb: float) -> str:
     lines = ["| category | cases | as expected | unexpected |", "|---|---:|---:|---|"]
     for cat, r in tab.rows.items():
@@ -308,9 +439,22 @@ def render(tab: Table, seconds: float, peak_mb: float) -> str:
         lines.append("Peak RSS decoding each bomb (fresh process, limit 300 MB): "
                      + ", ".join(f"{k} B: {v:.0f} MB" for k, v in BOMB_PEAKS.items()) + ".")
         lines.append("")
+    if TLOG_MEMORY:
+        m = TLOG_MEMORY
+        lines.append(f"Peak RSS on the generated {m['file_mb']:.0f} MiB tlog (fresh process each): decode_tlog "
+                     f"{m.get('decode_peak_mb', -1):.0f} MB ({m.get('decode_start_mb', -1):.0f} MB at start, "
+                     f"{m.get('decode_tables_mb', -1):.0f} MB of decoded tables), open_log "
+                     f"{m.get('open_log_peak_mb', -1):.0f} MB.")
+        lines.append("")
+    if FUZZ:
+        peaks = [v for k, v in FUZZ.items() if k != "limit"]
+        lines.append(f"Fuzz: one fresh process per source, peak RSS {min(peaks):.0f}-{max(peaks):.0f} MB "
+                     f"(limit {FUZZ['limit']} MB); `pytest tests/test_fuzz_cli.py --slow` runs more cases and seeds.")
+        lines.append("")
     lines.append(f"Seed {SEED}; {seconds:.0f} s on this machine; peak RSS of this script {peak_mb:.0f} MB. "
-                 "Not covered yet: field-explosion messages, tlog memory on multi-GB files, forced "
-                 "format on an endless stream (issue 17 item 6), and a seeded fuzz suite with a --slow variant.")
+                 "Not covered yet: field-explosion messages; the MCAP decoder's own checks (reached through "
+                 "ingest, which refuses FIFOs and devices first; its direct `decode` opens a FIFO and waits), "
+                 "and CSV / SQLite / Parquet inputs growing while read.")
     return "\n".join(lines)
 
 
@@ -337,7 +481,8 @@ def main_(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         for i, step in enumerate((outputs_onto_inputs, own_dataflash, bad_timestamps, bad_messages,
-                                  impossible_config, odd_paths, fleet_names, bombs_and_chunk_damage)):
+                                  impossible_config, odd_paths, fleet_names, bombs_and_chunk_damage,
+                                  tlog_memory, endless_streams, fuzz)):
             sub = d / str(i)
             sub.mkdir()
             print(f"{step.__name__} ...", file=sys.stderr)

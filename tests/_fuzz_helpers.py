@@ -37,6 +37,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 REAL_LOGS = REPO.parent / "shared" / "real_logs"
 KINDS = ("cut", "flips", "zeros", "garbage", "duplicate")
+#: Peak RSS of one source's worker: the CLI with fdi's imports (numpy, scipy, pandas, pyarrow)
+#: takes 180-290 MB before any log; the largest source is 3.4 MB, so 600 MB still flags any
+#: case costing ~100x its file (the tlog reader used 5x, an MCAP chunk bomb 1.3 GB).
+PEAK_LIMIT_MB = 600
 CASE_TIMEOUT_S = 120  # a hang guard only: every command here answers in a few seconds
 #: info skip reasons that are choices or dialect limits, not damage (as mares_logs.ingest.damage)
 NOT_DAMAGE = frozenset({"topic_not_requested", "other_source", "attachment_not_read", "unknown_msgid"})
@@ -57,6 +61,16 @@ def source_path(name: str) -> Path:
 
 def fmt_of(path: Path) -> str:
     return {".tlog": "tlog", ".mcap": "mcap", ".bin": "dataflash"}[path.suffix.lower()]
+
+
+def peak_rss_mb() -> float:
+    """This process's peak RSS: VmHWM on Linux (``ru_maxrss`` of a child started from a large
+    process also carries the parent's peak, from fork), else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 # -- record framing walks, independent of the decoders under test ---------------------------
@@ -300,6 +314,7 @@ def fuzz_source(name: str, seed: int, cases: int, kinds=KINDS) -> dict:
     rng = np.random.default_rng([seed, sum(name.encode())])
     lo = 8 if fmt == "mcap" else 0
     failures: list[str] = []
+    bad_cases: list[int] = []
     outcomes: dict[str, int] = {}
     with tempfile.TemporaryDirectory(prefix="mares-fuzz-") as tmp:
         tmp = Path(tmp)
@@ -326,8 +341,10 @@ def fuzz_source(name: str, seed: int, cases: int, kinds=KINDS) -> dict:
             key = f"info {rc_i} / fdi {rc_f}"
             outcomes[key] = outcomes.get(key, 0) + 1
             failures += [f"{tag}: {b}" for b in bad]
-    return {"source": name, "cases": cases, "failures": failures, "outcomes": outcomes,
-            "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            if bad:
+                bad_cases.append(k)
+    return {"source": name, "cases": cases, "failures": failures, "bad_cases": bad_cases, "outcomes": outcomes,
+            "peak_mb": peak_rss_mb()}
 
 
 if __name__ == "__main__":

@@ -21,13 +21,9 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from _fuzz_helpers import FAST_SOURCES, REAL_LOGS, SLOW_SOURCES
+from _fuzz_helpers import FAST_SOURCES, PEAK_LIMIT_MB, REAL_LOGS, SLOW_SOURCES
 
 HELPER = Path(__file__).resolve().parent / "_fuzz_helpers.py"
-#: Peak RSS of one source's worker: the CLI with fdi's imports (numpy, scipy, pandas, pyarrow)
-#: takes 180-290 MB before any log; the largest source is 3.4 MB, so 600 MB still flags any
-#: case costing ~100x its file (the tlog reader used 5x, an MCAP chunk bomb 1.3 GB).
-PEAK_LIMIT_MB = 600
 FAST_CASES, SLOW_CASES, SLOW_SEEDS = 10, 25, (17, 18)
 
 

@@ -99,10 +99,16 @@ PROBE = """
 import json, resource, sys
 from mares_logs.ingest import mavlink_bulk as mb
 from mares_logs.ingest.tlog import decode_tlog
+def peak_mb():  # VmHWM: this process's own peak (ru_maxrss of a child also carries its parent's, from fork)
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 mb.load_dialect()
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+base = peak_mb() * 2**20
 raw = decode_tlog(sys.argv[1])
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = peak_mb() * 2**20
 seen, tables = set(), 0
 for t in raw.tables.values():
     for a in (t.t, *t.fields.values()):
@@ -114,13 +120,14 @@ print(json.dumps({"base": base, "peak": peak, "tables": tables, "rows": raw.repo
 """
 
 #: What decoding may use beyond the tables it returns: one block's work (the block's bytes,
-#: ~100 bytes of candidate arrays and list per record, headers and payload rows, about 5x the
-#: block) plus heap kept between blocks. Measured 75 MB over the tables with 16 MiB blocks; the
-#: whole-file reader used 970 MB over its start on this 190 MiB file (5x the file, 3.7x its tables).
-ALLOWANCE_BYTES = 8 * BLOCK_BYTES
+#: ~100 bytes of candidate arrays and list per record, headers and payload rows: about 5x the
+#: block) plus heap kept between blocks, with room for allocator differences. Measured: 73 MiB
+#: over the tables with 16 MiB blocks (337 MiB over the start for this 190 MiB file, 264 MiB of
+#: tables); the whole-file reader used 964 MiB (5x the file), far above tables + 160 MiB.
+ALLOWANCE_BYTES = 10 * BLOCK_BYTES
 
 
-@pytest.mark.skipif(sys.platform != "linux", reason="ru_maxrss in KiB and realloc by remapping: Linux")
+@pytest.mark.skipif(sys.platform != "linux", reason="VmHWM, and realloc by remapping pages: Linux")
 def test_peak_memory_of_a_200_mb_tlog_is_its_tables_plus_a_block(tmp_path):
     base = tmp_path / "base.tlog"
     write_mares_tlog(base, seconds=60.0)
