@@ -9,8 +9,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import gc
-from contextlib import contextmanager
+import io
+import re
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -73,7 +76,7 @@ def _label(vehicle) -> str:
     return str(getattr(vehicle, "name", "") or "given")
 
 
-@contextmanager
+@contextlib.contextmanager
 def _gc_paused():
     """Cyclic garbage collection off while a decoder runs. A decoder allocates millions of
     objects (one dict per JSON message) and creates no reference cycles, so the collector
@@ -89,9 +92,15 @@ def _gc_paused():
 
 
 def _decode(decoder, path: Path, options: dict[str, Any], progress) -> RawLog:
+    printed = io.StringIO()
     try:
-        with _gc_paused():
-            return decoder.decode(path, options or None, progress=progress)
+        with _library_prints(printed), _gc_paused():
+            raw = decoder.decode(path, options or None, progress=progress)
+        for line in printed.getvalue().splitlines():
+            if line.strip():
+                raw.report.notes.append(f"{decoder.name} decoding printed: "
+                                        + re.sub(r"[\x00-\x1f\x7f]+", " ", line).strip()[:200])
+        return raw
     except MaresError:
         raise
     except RecursionError:  # deeply nested garbage
@@ -100,6 +109,19 @@ def _decode(decoder, path: Path, options: dict[str, Any], progress) -> RawLog:
         # (the chained exception keeps the traceback for --verbose and bug reports)
         raise LogFormatError(f"{path}: the {decoder.name} decoder failed on this file "
                              f"({exc.__class__.__name__}: {str(exc)[:160]}); damaged file?") from exc
+
+
+@contextlib.contextmanager
+def _library_prints(buf: io.StringIO):
+    """Catch what third-party readers print to stderr while decoding (mcap_ros2's schema parser
+    prints the damaged line before raising): it becomes decode notes, not lines around the
+    CLI's one-line error. Only in the main thread: swapping ``sys.stderr`` is process-wide,
+    and fleet workers may decode in threads."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with contextlib.redirect_stderr(buf):
+        yield
 
 
 def decode_and_select(path: str | Path, *, mapping=None, format: str | None = None,
