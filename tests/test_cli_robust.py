@@ -92,14 +92,11 @@ def test_a_forced_format_on_a_fifo_is_refused(tmp_path, capsys, fmt):
 
 @pytest.mark.skipif(not os.path.exists(ENDLESS), reason="needs /dev/zero")
 def test_each_decoder_refuses_an_endless_stream_itself():
-    """Called from Python, past the CLI's checks: every decoder this module owns checks too
-    (the MCAP decoder is reached only through ingest's check here)."""
+    """Called from Python, past the CLI's checks: every decoder checks too."""
     from mares_logs.errors import InputError
     from mares_logs.ingest import registry
 
     for dec in registry.decoders():
-        if dec.name == "mcap":
-            continue
         with time_limit(30), pytest.raises(InputError, match="character device"):
             dec.decode(Path(ENDLESS))
 

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, LogFormatError
+from ..paths import open_input_file
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -369,7 +370,7 @@ class _McapStream:
         self.factories = None
         self.decode_errors: dict[str, int] = {}
         self.too_large: dict[str, int] = {}
-        self.size = path.stat().st_size
+        self.size = 0  # set when the file is opened (run)
         self._zstd = None  # one zstd decompression context for the pass
 
     # -- record handling ----------------------------------------------------------------
@@ -662,7 +663,9 @@ class _McapStream:
     # -- the pass -------------------------------------------------------------------------
     def run(self) -> RawLog:
         rep = self.report
-        with self.path.open("rb") as fh:
+        # a regular file only (a FIFO would block), read up to its size at opening
+        fh, self.size = open_input_file(self.path, error=LogFormatError, what="MCAP file")
+        with fh:
             head = fh.read(8)
             if head == MAGIC:
                 pos = 8
