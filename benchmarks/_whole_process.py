@@ -45,6 +45,7 @@ def byte_compile() -> None:
     import compileall
 
     import mares_analyze  # the CLI package (the repository's cli/ folder)
+
     import mares_logs
 
     for pkg in (mares_logs, mares_analyze):

@@ -295,6 +295,26 @@ def bombs_and_chunk_damage(tab: Table, d: Path, rng) -> None:
                 f"rc {rc}, depth {n}/{n_full} {err.strip()[:60]}")
 
 
+EXPLOSION_PEAKS: dict[str, float] = {}
+
+
+def field_explosions(tab: Table, d: Path) -> None:
+    cat = ("MCAP field explosions (nested arrays, 10^6 distinct keys, a 9 MB message): fields capped, "
+           "memory bounded, the other channels whole")
+    from test_mcap_bombs import EXPLOSION_PROBE, PEAK_LIMIT_MB, _explosion_mcap
+
+    for kind, key in (("nested", "message_fields_capped"), ("wide", "fields_over_limit"),
+                      ("big", "message_too_large")):
+        path = _explosion_mcap(d / f"{kind}.mcap", kind)
+        r = subprocess.run([sys.executable, "-c", EXPLOSION_PROBE, str(path)], capture_output=True, text=True,
+                           timeout=300, cwd=REPO)
+        got = json.loads(r.stdout) if r.returncode == 0 else {"peak_mb": -1, "depth": 0, "skipped": {}}
+        EXPLOSION_PEAKS[f"{kind} ({path.stat().st_size / 1e6:.1f} MB file)"] = got["peak_mb"]
+        tab.add(cat, kind, 0 < got["peak_mb"] < PEAK_LIMIT_MB and got["depth"] == 200 and got["skipped"].get(key),
+                f"peak {got['peak_mb']:.0f} MB, depth {got['depth']}, skipped {got['skipped']} "
+                f"{r.stderr.strip()[-80:]}")
+
+
 TLOG_MEMORY: dict[str, float] = {}
 TLOG_PROBE = """
 import json, resource, sys
@@ -439,6 +459,11 @@ def render(tab: Table, seconds: float, peak_mb: float) -> str:
         lines.append("Peak RSS decoding each bomb (fresh process, limit 300 MB): "
                      + ", ".join(f"{k} B: {v:.0f} MB" for k, v in BOMB_PEAKS.items()) + ".")
         lines.append("")
+    if EXPLOSION_PEAKS:
+        lines.append("Peak RSS decoding each field explosion (fresh process, limit 300 MB; before the caps "
+                     "548 MB, 1.25 GB and 2.6 GB on files like these): "
+                     + ", ".join(f"{k}: {v:.0f} MB" for k, v in EXPLOSION_PEAKS.items()) + ".")
+        lines.append("")
     if TLOG_MEMORY:
         m = TLOG_MEMORY
         lines.append(f"Peak RSS on the generated {m['file_mb']:.0f} MiB tlog (fresh process each): decode_tlog "
@@ -452,9 +477,7 @@ def render(tab: Table, seconds: float, peak_mb: float) -> str:
                      f"(limit {FUZZ['limit']} MB); `pytest tests/test_fuzz_cli.py --slow` runs more cases and seeds.")
         lines.append("")
     lines.append(f"Seed {SEED}; {seconds:.0f} s on this machine; peak RSS of this script {peak_mb:.0f} MB. "
-                 "Not covered yet: field-explosion messages; the MCAP decoder's own checks (reached through "
-                 "ingest, which refuses FIFOs and devices first; its direct `decode` opens a FIFO and waits), "
-                 "and CSV / SQLite / Parquet inputs growing while read.")
+                 "Not covered yet: CSV / SQLite / Parquet inputs growing while read.")
     return "\n".join(lines)
 
 
@@ -482,7 +505,7 @@ def main_(argv=None) -> int:
         d = Path(tmp)
         for i, step in enumerate((outputs_onto_inputs, own_dataflash, bad_timestamps, bad_messages,
                                   impossible_config, odd_paths, fleet_names, bombs_and_chunk_damage,
-                                  tlog_memory, endless_streams, fuzz)):
+                                  field_explosions, tlog_memory, endless_streams, fuzz)):
             sub = d / str(i)
             sub.mkdir()
             print(f"{step.__name__} ...", file=sys.stderr)
