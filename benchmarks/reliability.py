@@ -460,8 +460,9 @@ def render(tab: Table, seconds: float, peak_mb: float) -> str:
                      + ", ".join(f"{k} B: {v:.0f} MB" for k, v in BOMB_PEAKS.items()) + ".")
         lines.append("")
     if EXPLOSION_PEAKS:
-        lines.append("Peak RSS decoding each field explosion (fresh process, limit 300 MB; before the caps "
-                     "548 MB, 1.25 GB and 2.6 GB on files like these): "
+        lines.append("Peak RSS decoding each field explosion (fresh process, limit 300 MB; before the caps, "
+                     "files built like the first two took 548 MB and 1.25 GB, and one holding a single message "
+                     "of 6.25 million nested numbers 2.6 GB): "
                      + ", ".join(f"{k}: {v:.0f} MB" for k, v in EXPLOSION_PEAKS.items()) + ".")
         lines.append("")
     if TLOG_MEMORY:
