@@ -466,10 +466,3 @@ def describe_log(path: str | Path, *, mapping=None, vehicle=None, format: str | 
     else:
         out["ingest_would"] = "succeed" + (" (partial file)" if raw.report.stopped_early else "")
     return out
-
-
-def check_input_path(path: str | Path) -> Path:
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"{path}: no such file")
-    return path
