@@ -177,9 +177,8 @@ def main(argv=None) -> int:
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     # peak RSS of one ingest alone (fresh interpreter: imports + decode + frame). VmHWM, not
     # ru_maxrss: on Linux ru_maxrss survives exec, so a child would report this process's peak
-    code = ("import sys; from mares_logs.ingest import open_log; open_log(sys.argv[1]); "
-            "print(next(int(x.split()[1]) for x in open('/proc/self/status') if x.startswith('VmHWM'))"
-            " / 1024)")
+    code = ("import sys; from mares_logs.ingest import open_log; from mares_logs.rss import peak_rss_mb; "
+            "open_log(sys.argv[1]); print(peak_rss_mb())")
     alone = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True)
     alone_mb = float(alone.stdout.strip() or "nan")
     print(f"MCAP benchmark: {n} messages, {path.stat().st_size / 1e6:.1f} MB, best of {args.repeat}")

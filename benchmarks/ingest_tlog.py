@@ -13,7 +13,7 @@ about 540,000 messages), then times
 prints throughput and the ratio (a)/(b) (target >= 5x), then (d) the same as whole processes:
 ``mares-analyze ingest LOG -o frame.parquet`` against a pymavlink script (target >= 10x),
 checks that (b) equals pymavlink field for field, and measures the decoder's peak memory (target < 500 MB) in a child
-process (``ru_maxrss``, so the pymavlink run does not count).
+process (its own VmHWM, so the pymavlink run does not count).
 
     python benchmarks/ingest_tlog.py            # 1 hour (about a minute in total)
     python benchmarks/ingest_tlog.py --minutes 5 --keep /tmp/bench.tlog
@@ -25,7 +25,6 @@ import argparse
 import math
 import multiprocessing as mp
 import os
-import resource
 import sys
 import tempfile
 import time
@@ -122,8 +121,9 @@ def _child_decode(path: str, full: bool, q) -> None:
             res = open_log(path)
             frame = getattr(res, "frame", res)
             frame_info = (time.perf_counter() - t, int(len(frame.data)))
-    q.put((dt, raw.report.records_read, frame_info,
-           resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0))
+    from mares_logs.rss import peak_rss_mb  # the child's own peak (ru_maxrss would carry the parent's)
+
+    q.put((dt, raw.report.records_read, frame_info, peak_rss_mb()))
 
 
 def check_equal(path: Path, raw) -> int:
@@ -181,7 +181,7 @@ def main(argv=None) -> int:
     print(f"built {path} in {time.perf_counter() - t:.1f} s: {n_pk} packets, {size_mb:.1f} MB, "
           f"{args.minutes:g} min", flush=True)
 
-    # (b) + (c) in a child process: its ru_maxrss is the decoder's peak memory alone
+    # (b) + (c) in a child process: its own peak RSS is the decoder's peak memory alone
     ctx = mp.get_context("fork") if sys.platform != "win32" else mp.get_context()
     q = ctx.Queue()
     proc = ctx.Process(target=_child_decode, args=(str(path), True, q))
@@ -214,7 +214,7 @@ def main(argv=None) -> int:
         print(f"    ratio (a)/(c)             : {dt_ref / dt_c:8.1f} x")
     else:
         print("(c) full ingest to frame      : skipped (mares_logs.ingest.open_log not available)")
-    print(f"peak memory of decode{' + ingest' if frame_info else ''} (child ru_maxrss): "
+    print(f"peak memory of decode{' + ingest' if frame_info else ''} (child's own peak RSS): "
           f"{peak_mb:.0f} MB   (target < 500)")
     if not args.no_check:
         t = time.perf_counter()

@@ -20,7 +20,6 @@ import io
 import json
 import os
 import re
-import resource
 import shutil
 import signal
 import struct
@@ -317,17 +316,12 @@ def field_explosions(tab: Table, d: Path) -> None:
 
 TLOG_MEMORY: dict[str, float] = {}
 TLOG_PROBE = """
-import json, resource, sys
+import json, sys
 from mares_logs.ingest import mavlink_bulk as mb
 mb.load_dialect()
 from mares_logs.ingest import open_log
 from mares_logs.ingest.tlog import decode_tlog
-def peak_mb():  # VmHWM: this process's own peak (ru_maxrss of a child also carries its parent's, from fork)
-    try:
-        with open("/proc/self/status") as f:
-            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
-    except (OSError, StopIteration):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+from mares_logs.rss import peak_rss_mb as peak_mb
 start = peak_mb()
 if sys.argv[2] == "decode":
     raw = decode_tlog(sys.argv[1])
@@ -514,7 +508,9 @@ def main_(argv=None) -> int:
                 step(tab, sub, rng)
             else:
                 step(tab, sub)
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    from mares_logs.rss import peak_rss_mb
+
+    peak_mb = peak_rss_mb()
     table = render(tab, time.perf_counter() - t0, peak_mb)
     print(table)
     if args.write_readme:

@@ -25,7 +25,6 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import resource
 import signal
 import struct
 import sys
@@ -33,6 +32,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from mares_logs.rss import peak_rss_mb
 
 REPO = Path(__file__).resolve().parents[1]
 REAL_LOGS = REPO.parent / "shared" / "real_logs"
@@ -61,16 +62,6 @@ def source_path(name: str) -> Path:
 
 def fmt_of(path: Path) -> str:
     return {".tlog": "tlog", ".mcap": "mcap", ".bin": "dataflash"}[path.suffix.lower()]
-
-
-def peak_rss_mb() -> float:
-    """This process's peak RSS: VmHWM on Linux (``ru_maxrss`` of a child started from a large
-    process also carries the parent's peak, from fork), else ``ru_maxrss``."""
-    try:
-        with open("/proc/self/status") as f:
-            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
-    except (OSError, StopIteration):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 # -- record framing walks, independent of the decoders under test ---------------------------
