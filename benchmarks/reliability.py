@@ -321,17 +321,12 @@ from mares_logs.ingest import mavlink_bulk as mb
 mb.load_dialect()
 from mares_logs.ingest import open_log
 from mares_logs.ingest.tlog import decode_tlog
-from mares_logs.rss import peak_rss_mb as peak_mb
+from mares_logs.rss import peak_rss_mb as peak_mb, raw_table_bytes
 start = peak_mb()
 if sys.argv[2] == "decode":
     raw = decode_tlog(sys.argv[1])
-    seen, tables = set(), 0
-    for t in raw.tables.values():
-        for a in (t.t, *t.fields.values()):
-            if id(a) not in seen:
-                seen.add(id(a))
-                tables += a.nbytes
-    out = {"rows": raw.report.records_read, "skipped": raw.report.skipped, "tables_mb": tables / 2**20}
+    out = {"rows": raw.report.records_read, "skipped": raw.report.skipped,
+           "tables_mb": raw_table_bytes(raw) / 2**20}
 else:
     out = {"rows": len(open_log(sys.argv[1]).frame.data)}
 out.update(start_mb=start, peak_mb=peak_mb())

@@ -25,13 +25,13 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import signal
 import struct
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from _ingest_helpers import time_limit  # tests/ is on the path (pytest, or run as a script)
 
 from mares_logs.rss import peak_rss_mb
 
@@ -176,20 +176,6 @@ def must_cost_bytes(fmt: str, data: bytes, kind: str, where: dict) -> bool:
 
 
 # -- running the CLI ------------------------------------------------------------------------
-@contextlib.contextmanager
-def _alarm(seconds: int):
-    def handler(*_):
-        raise TimeoutError(f"no answer within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, handler)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
     """(exit code, stdout, stderr) of ``mares-analyze ARGV`` in this process; a hang or an
     exception escaping ``main`` (a bug: main catches everything) is code -1."""
@@ -197,7 +183,7 @@ def run_cli(argv: list[str]) -> tuple[int, str, str]:
 
     out, err = io.StringIO(), io.StringIO()
     try:
-        with _alarm(CASE_TIMEOUT_S), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with time_limit(CASE_TIMEOUT_S), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             rc = main([str(a) for a in argv])
     except BaseException as exc:  # noqa: BLE001 - the point is to catch whatever escapes
         return -1, out.getvalue(), f"{err.getvalue()}ESCAPED {exc.__class__.__name__}: {exc}"

@@ -96,25 +96,15 @@ def test_frame_tlog_counts_damage_as_before(tmp_path):
 
 
 PROBE = """
-import json, resource, sys
+import json, sys
 from mares_logs.ingest import mavlink_bulk as mb
 from mares_logs.ingest.tlog import decode_tlog
-def peak_mb():  # VmHWM: this process's own peak (ru_maxrss of a child also carries its parent's, from fork)
-    try:
-        with open("/proc/self/status") as f:
-            return next(int(x.split()[1]) for x in f if x.startswith("VmHWM:")) / 1024
-    except (OSError, StopIteration):
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+from mares_logs.rss import peak_rss_mb as peak_mb, raw_table_bytes
 mb.load_dialect()
 base = peak_mb() * 2**20
 raw = decode_tlog(sys.argv[1])
 peak = peak_mb() * 2**20
-seen, tables = set(), 0
-for t in raw.tables.values():
-    for a in (t.t, *t.fields.values()):
-        if id(a) not in seen:
-            seen.add(id(a))
-            tables += a.nbytes
+tables = raw_table_bytes(raw)
 print(json.dumps({"base": base, "peak": peak, "tables": tables, "rows": raw.report.records_read,
                   "skipped": raw.report.skipped}))
 """
