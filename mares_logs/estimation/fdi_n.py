@@ -137,7 +137,10 @@ def run_fdi_n(frame, vehicle: VehicleParams, acfg: AnalysisConfig, *, mode: str 
     """Replay the N-thruster EKF over ``frame`` and judge it (module docstring)."""
     if mode is not None:
         acfg = replace(acfg, detector=replace(acfg.detector, mode=mode))
-    tr = replay_n(frame, vehicle, acfg.ekf)
+    from ..vehicle.flown import flown_vehicle
+
+    # the log's motor directions decide which side of each limit is the propeller's weak one
+    tr = replay_n(frame, flown_vehicle(vehicle, frame), acfg.ekf)
     from ..ingest.damage import input_damage
 
     tr.warnings.extend(input_damage(frame.meta.ingest_report or {}))  # never silent about damage
