@@ -1,10 +1,11 @@
-"""Helpers shared by subcommands: JSON output, progress bars, --fail-on exit codes."""
+"""Helpers shared by subcommands: JSON output, progress bars, --fail-on exit codes, the fleet OUT folder."""
 
 from __future__ import annotations
 
 import json
 import math
 import sys
+from pathlib import Path
 from typing import Any
 
 
@@ -90,3 +91,21 @@ def fail_on_code(args, statuses) -> int:
         if word in found:
             return code
     return 0
+
+
+_FLEET_OUT = "the output folder of `mares-analyze report DIR -o OUT`"
+
+
+def add_fleet_output_folder(p) -> None:
+    """The OUT argument of the commands that read a fleet run's results (trends, thresholds)."""
+    p.add_argument("out", metavar="OUT", help=_FLEET_OUT)
+
+
+def fleet_output_folder(args) -> Path:
+    """``args.out`` as a folder, or a one-line InputError (exit 2) saying what was expected."""
+    from mares_logs.errors import InputError
+
+    out = Path(args.out)
+    if not out.is_dir():
+        raise InputError(f"{out}: not a folder (give {_FLEET_OUT})")
+    return out

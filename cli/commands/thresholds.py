@@ -11,7 +11,7 @@ from pathlib import Path
 
 from mares_logs.errors import InputError
 
-from ._common import print_json
+from ._common import add_fleet_output_folder, fleet_output_folder, print_json
 
 ORDER = 33
 
@@ -26,7 +26,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "(load it with --config) and measures what the new threshold costs on simulated loss faults "
                     "(detection delay), next to the base threshold. This is the detector's calibration; the "
                     "vehicle model's is `diagnose --fit-vehicle`. Method: docs/fleet.md.")
-    p.add_argument("out", metavar="OUT", help="the output folder of `mares-analyze report DIR -o OUT`")
+    add_fleet_output_folder(p)
     p.add_argument("--false-alarms-per-hour", type=float, required=True, metavar="X",
                    help="wanted false alarms per hour of decidable healthy time")
     p.add_argument("--config", metavar="FILE", help="the analysis file the fleet was analysed with (the base: "
@@ -52,9 +52,7 @@ def run(args) -> int:
     from mares_logs.fleet.trends import load_fleet_config
     from mares_logs.outputs import write_text
 
-    out = Path(args.out)
-    if not out.is_dir():
-        raise InputError(f"{out}: not a folder (give the output folder of `mares-analyze report DIR -o OUT`)")
+    out = fleet_output_folder(args)
     fc = load_fleet_config(args.fleet_config).thresholds
     base = load_analysis_config(args.config)
     dives, skipped = th.load_statistics(out, fc.verdicts, args.all_dives)

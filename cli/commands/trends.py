@@ -8,7 +8,7 @@ from pathlib import Path
 
 from mares_logs.errors import InputError
 
-from ._common import print_json
+from ._common import add_fleet_output_folder, fleet_output_folder, print_json
 
 ORDER = 32
 
@@ -22,7 +22,7 @@ def register(sub) -> argparse.ArgumentParser:
                     "standard errors) with the projected number of dives until γ reaches the limit. Writes "
                     "OUT/trends.html (γ against dive date with 95 % intervals and the fitted lines) unless -o says "
                     "otherwise. Exit code 6 with --fail-on-warning when a thruster is flagged.")
-    p.add_argument("out", metavar="OUT", help="the output folder of `mares-analyze report DIR -o OUT`")
+    add_fleet_output_folder(p)
     p.add_argument("--limit", type=float, metavar="GAMMA", help="γ at which a thruster needs service "
                    "(default: [trends] gamma_limit of the fleet settings, 0.5)")
     p.add_argument("--fleet-config", metavar="FILE", help="fleet settings TOML (default: the shipped fleet.toml)")
@@ -38,9 +38,7 @@ def run(args) -> int:
     from mares_logs.fleet.trends import load_fleet_config, trends_from_rows, trends_page
     from mares_logs.outputs import write_text
 
-    out = Path(args.out)
-    if not out.is_dir():
-        raise InputError(f"{out}: not a folder (give the output folder of `mares-analyze report DIR -o OUT`)")
+    out = fleet_output_folder(args)
     cfg = load_fleet_config(args.fleet_config).trends
     if args.limit is not None:
         if not 0 < args.limit <= 2:

@@ -122,9 +122,7 @@ class _Flattener:
         if obj is None:
             return
         if isinstance(obj, bool | int | float | str):
-            if len(out) >= self.max_fields:
-                raise _FieldCap
-            out[prefix or "value"] = obj
+            self._leaf(out, prefix or "value", obj)
         elif isinstance(obj, dict):
             for k, v in obj.items():
                 self._walk(v, out, f"{prefix}.{k}" if prefix else str(k))
@@ -185,8 +183,8 @@ class _TableBuilder:
         self.n = 0
         self.dropped_columns = 0  # distinct fields beyond MAX_COLUMNS, not kept
 
-    def _room(self, key: str) -> bool:
-        """May a new column ``key`` be added (at most MAX_COLUMNS per table)? Counted when not."""
+    def _room(self) -> bool:
+        """May one more column be added (at most MAX_COLUMNS per table)? Counted when not."""
         if len(self.cols) < MAX_COLUMNS:
             return True
         self.dropped_columns += 1
@@ -200,7 +198,7 @@ class _TableBuilder:
         for key in keys:
             col = cols.get(key)
             if col is None:
-                if not self._room(key):
+                if not self._room():
                     continue
                 col = cols[key] = [None] * n0
             col.extend([r.get(key) for r in rows])
@@ -219,7 +217,7 @@ class _TableBuilder:
         for key, values in new.items():
             col = cols.get(key)
             if col is None:
-                if not self._room(key):
+                if not self._room():
                     continue
                 col = cols[key] = [None] * n0
             col.extend(values)
