@@ -47,6 +47,7 @@ import numpy as np
 
 from ..errors import ConfigError, LogFormatError
 from ..paths import open_input_file
+from . import mcap_records
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 MAGIC = b"\x89MCAP0\r\n"
@@ -55,6 +56,7 @@ MAGIC_CRLF_STRIPPED = b"\x89MCAP0\n"  # what a CRLF->LF text conversion leaves o
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 OP_ATTACHMENT, OP_METADATA, OP_DATA_END = 0x09, 0x0C, 0x0F
 KNOWN_OPS = frozenset(range(0x01, 0x10)) | frozenset(range(0x80, 0x100))  # spec + private records
+_KNOWN_OPS_TABLE = np.array([op in KNOWN_OPS for op in range(256)])
 
 _MSG_HEAD = struct.Struct("<HIQQ")
 _REC_HEAD = struct.Struct("<BQ")
@@ -538,30 +540,79 @@ class _McapStream:
         self.report.skip("message_decode_error")
         self.decode_errors[ch.topic] = self.decode_errors.get(ch.topic, 0) + 1
 
-    def _records_in(self, buf: bytes, base_offset: int, in_chunk: bool) -> None:
-        """Records packed in ``buf`` (a decompressed chunk)."""
-        pos, n = 0, len(buf)
-        unpack_head = _REC_HEAD.unpack_from
-        while pos + 9 <= n:
-            op, ln = unpack_head(buf, pos)
-            start, end = pos + 9, pos + 9 + ln
-            if end > n or op not in KNOWN_OPS:
-                self.report.skip("chunk_malformed_tail")
-                return
+    def _records_in(self, buf: bytes) -> None:
+        """Records packed in ``buf`` (a decompressed chunk). Framing, channel ids and times of
+        all its messages are read as arrays (:mod:`.mcap_records`); messages are then handed
+        to their channels a channel at a time, in file order within each channel."""
+        recs = mcap_records.walk(buf, _KNOWN_OPS_TABLE)
+        if not recs.intact:
+            self.report.skip("chunk_malformed_tail")
+        is_msg = recs.op == OP_MESSAGE
+        n_msg = int(np.count_nonzero(is_msg))
+        self.report.records_read += n_msg
+        defined_at: dict[int, int] = {}  # channels first declared in this chunk: where
+        for i in np.flatnonzero(~is_msg).tolist():
+            o, ln, op = int(recs.offset[i]), int(recs.length[i]), int(recs.op[i])
+            known = set(self.channels) if op == OP_CHANNEL else None
             try:
-                if op == OP_MESSAGE:
-                    self.report.records_read += 1
-                    if ln < 22:
-                        self.report.skip("record_malformed")
-                    else:
-                        self._message(buf, start, end)
-                else:
-                    self._other(op, buf[start:end])
+                self._other(op, buf[o + 9:o + 9 + ln])
             except (struct.error, ValueError):
                 self.report.skip("record_malformed")
-            pos = end
-        if pos != n:
-            self.report.skip("chunk_malformed_tail")
+            if known is not None:
+                defined_at.update((cid, o) for cid in self.channels if cid not in known)
+        if n_msg == 0:
+            return
+        offs, lens = recs.offset[is_msg], recs.length[is_msg]
+        short = lens < mcap_records.MESSAGE_HEAD_BYTES
+        if short.any():
+            self.report.skip("record_malformed", int(np.count_nonzero(short)))
+            offs, lens = offs[~short], lens[~short]
+        cids, times = mcap_records.message_fields(buf, offs, self.use_publish)
+        for cid in np.unique(cids).tolist():
+            sel = cids == cid
+            o, ln, t = offs[sel], lens[sel], times[sel]
+            ch = self.channels.get(cid)
+            if cid in defined_at:  # messages before their Channel record have no channel yet
+                early = o < defined_at[cid]
+                if early.any():
+                    self.report.skip("message_unknown_channel", int(np.count_nonzero(early)))
+                    o, ln, t = o[~early], ln[~early], t[~early]
+            if ch is None:
+                self.report.skip("message_unknown_channel", int(o.size))
+                continue
+            if o.size:
+                self._messages(ch, buf, o, ln - mcap_records.MESSAGE_HEAD_BYTES, t)
+
+    def _messages(self, ch: _Channel, buf: bytes, offs: np.ndarray, sizes: np.ndarray, t: np.ndarray) -> None:
+        """Messages of one channel from one chunk (record offsets, payload sizes [byte], times
+        [ns]) into its pending batch, as :meth:`_message` does one by one."""
+        ch.count += int(offs.size)
+        if not ch.wanted:
+            self.report.skip("topic_not_requested", int(offs.size))
+            ch.undecoded_t.extend(t.tolist())
+            return
+        big = sizes > self.max_message
+        if big.any():
+            k = int(np.count_nonzero(big))
+            self.report.skip("message_too_large", k)
+            self.too_large[ch.topic] = self.too_large.get(ch.topic, 0) + k
+            ch.undecoded_t.extend(t[big].tolist())
+            offs, sizes, t = offs[~big], sizes[~big], t[~big]
+        starts = (offs + 9 + mcap_records.MESSAGE_HEAD_BYTES).tolist()
+        sizes_l = sizes.tolist()
+        t_l = t.tolist()
+        i, k = 0, len(starts)
+        while i < k:  # batches of at most JSON_BATCH_BYTES (a message more if one alone is larger)
+            room, j = JSON_BATCH_BYTES - ch.pending_bytes, i
+            while j < k and (room >= sizes_l[j] or j == i):
+                room -= sizes_l[j]
+                j += 1
+            ch.pending_t.extend(t_l[i:j])
+            ch.pending_d.extend([buf[s:s + z] for s, z in zip(starts[i:j], sizes_l[i:j])])
+            ch.pending_bytes = JSON_BATCH_BYTES - room
+            if j < k:
+                self._flush_channel(ch)
+            i = j
 
     def _other(self, op: int, body: bytes) -> None:
         if op == OP_SCHEMA:
@@ -621,7 +672,7 @@ class _McapStream:
             self.report.skip("chunk_crc_mismatch")
             self.report.notes.append(f"chunk at byte {offset}: CRC mismatch, chunk skipped")
             return
-        self._records_in(raw, offset, True)
+        self._records_in(raw)
         self._flush()
 
     def _preload_summary(self, fh) -> None:
