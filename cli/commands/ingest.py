@@ -49,12 +49,12 @@ def run(args) -> int:
     kw = ingest_kwargs(args)
     with progress_bar(want_progress(args), "ingesting") as prog:
         res = open_log(args.log, progress=prog, **kw)
-    frame = select_time(res.frame, **time_range(args))
+    frame = select_time(res.table, **time_range(args))  # columns: a log -> Parquet never needs pandas
     write_frame(frame, out)
     mr = res.mapping_report
     summary = {
         "output": str(out), "format": res.format, "mapping": res.preset_name, "notes": res.notes,
-        "rows": len(frame.data), "duration_s": frame.duration_s,
+        "rows": frame.n_rows, "duration_s": frame.duration_s,
         "columns": {c.column: {"source": f"{c.source}.{c.field}", "samples": c.samples_out,
                                "invalid": c.invalid, "out_of_bounds": c.out_of_bounds,
                                "transform": c.transform} for c in mr.columns},
@@ -67,7 +67,7 @@ def run(args) -> int:
         return 0
     for note in res.notes:
         print(note)
-    print(f"wrote {out}: {len(frame.data)} rows, {frame.duration_s:.1f} s, "
+    print(f"wrote {out}: {frame.n_rows} rows, {frame.duration_s:.1f} s, "
           f"{len(mr.columns)} columns, {len(frame.events)} events")
     for c in mr.columns:
         dropped = c.invalid + c.out_of_bounds

@@ -18,14 +18,18 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from ..errors import ConfigError, InputError
 from .columns import COLUMN_BY_NAME, STRING_COLUMNS
-from .core import Frame, FrameMeta, Provenance, empty_events
+from .core import Frame, FrameMeta, Provenance
+from .table import Event, FrameTable
 from .validate import validate
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass
@@ -206,20 +210,20 @@ def _clean(sig: Signal, cache: dict[int, _CleanTime]) -> tuple[np.ndarray, np.nd
     return ct.t, v, rep
 
 
-def assemble(
+def assemble_table(
     signals: Iterable[Signal],
     *,
     t0: float | None = None,
-    events: pd.DataFrame | None = None,
+    events: Sequence[Event] = (),
     meta: FrameMeta | None = None,
     start_time_is_unix: bool = False,
-    check: bool = True,
-) -> tuple[Frame, AssemblyReport]:
-    """Merge signals into one validated frame.
+) -> tuple[FrameTable, AssemblyReport]:
+    """Merge signals into one frame's columns (not validated; no pandas).
 
     ``t0`` is the clock value that becomes ``t_s = 0`` (default: the earliest sample).
     When ``start_time_is_unix`` the clock is Unix time and ``t0`` is recorded as the
-    frame's absolute start time. ``events`` must carry the same clock in ``t_s``.
+    frame's absolute start time. ``events`` (t_s, kind, text, source) must carry the same
+    clock in ``t_s``.
     """
     cleaned: list[tuple[str, np.ndarray, np.ndarray]] = []
     report = AssemblyReport()
@@ -280,27 +284,20 @@ def assemble(
             texts[name] = out
         else:
             block[row[name], idx] = v
-    data = pd.DataFrame(block.T, columns=floats, copy=False)
-    for name in ordered:
-        if name in texts:
-            data.insert(ordered.index(name), name, texts[name])
     # the grid may start before t0 if a caller gave a later t0; drop negative times (counted)
-    before = data["t_s"].to_numpy() < 0
+    before = block[row["t_s"]] < 0
     if before.any():
-        data = data.loc[~before].reset_index(drop=True)
-    ev = empty_events() if events is None else events.copy()
-    if len(ev):
-        ev["t_s"] = ev["t_s"].astype(float) - t0
-        ev = ev.sort_values("t_s", kind="stable").reset_index(drop=True)
+        block = block[:, ~before]
+        texts = {k: v[~before] for k, v in texts.items()}
+    ev = sorted(((float(e[0]) - t0, *e[1:]) for e in events), key=lambda e: e[0])  # stable
     base = meta or FrameMeta()
     ingest_report = dict(base.ingest_report)
     ingest_report["time"] = {k: r.to_dict() for k, r in report.per_column.items()}
     ingest_report["time_totals"] = report.totals()
     if before.any():
         ingest_report["rows_before_start"] = int(before.sum())
-    frame = Frame(
-        data=data,
-        events=ev,
+    table = FrameTable(
+        names=tuple(ordered), floats=tuple(floats), block=block, texts=texts, events=tuple(ev),
         meta=FrameMeta(
             start_time_unix_s=t0 if start_time_is_unix else base.start_time_unix_s,
             source_path=base.source_path,
@@ -312,6 +309,33 @@ def assemble(
             extra=base.extra,
         ),
     )
+    return table, report
+
+
+def event_tuples(events) -> list[Event]:
+    """(t_s, kind, text, source) of an events DataFrame (source "" where it has none)."""
+    if events is None or not len(events):
+        return []
+    n = len(events)
+    source = events["source"].tolist() if "source" in events else [""] * n
+    return list(zip(events["t_s"].astype(float).tolist(), events["kind"].tolist(), events["text"].tolist(),
+                    source))
+
+
+def assemble(
+    signals: Iterable[Signal],
+    *,
+    t0: float | None = None,
+    events: pd.DataFrame | None = None,
+    meta: FrameMeta | None = None,
+    start_time_is_unix: bool = False,
+    check: bool = True,
+) -> tuple[Frame, AssemblyReport]:
+    """Merge signals into one validated frame (:func:`assemble_table`, then the pandas
+    :class:`Frame`); ``events`` a DataFrame with columns t_s, kind, text, source."""
+    table, report = assemble_table(signals, t0=t0, events=event_tuples(events), meta=meta,
+                                   start_time_is_unix=start_time_is_unix)
+    frame = table.to_frame()
     if check:
         validate(frame)
     return frame, report

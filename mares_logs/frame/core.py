@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from .columns import COLUMN_BY_NAME, EVENT_COLUMNS, STRING_COLUMNS
+
+if TYPE_CHECKING:  # pandas is imported where a Frame is built (ingest writes Parquet without it)
+    import pandas as pd
 
 EXTENSION_PREFIX = "x_"
 """Columns starting with this prefix are non-standard extensions: kept, not validated."""
@@ -73,6 +75,8 @@ class FrameMeta:
 
 
 def empty_events() -> pd.DataFrame:
+    import pandas as pd
+
     return pd.DataFrame({name: pd.Series([], dtype="float64" if dt == "float64" else "object")
                          for name, dt, _ in EVENT_COLUMNS})
 

@@ -7,7 +7,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pyarrow as pa
 
 from .. import __version__
@@ -16,36 +15,79 @@ from ..outputs import output_format as _output_format
 from ..parquet_meta import read_with_meta, write_table
 from .columns import COLUMN_BY_NAME, family_of
 from .core import Frame, FrameMeta, empty_events
+from .table import FrameTable
 from .validate import validate
 
 META_KEY = b"mares_logs.frame"
 
 
-def _column_meta(frame: Frame) -> dict[str, dict[str, str]]:
+def _column_meta(names) -> dict[str, dict[str, str]]:
     out = {}
-    for name in frame.data.columns:
+    for name in names:
         col = COLUMN_BY_NAME.get(name)
         if col is not None:
             out[name] = {"unit": col.unit, "sign": col.sign, "meaning": col.meaning}
     return out
 
 
-def save_frame(frame: Frame, path: str | Path, *, protect=()) -> Path:
+def _validity(ok: np.ndarray) -> pa.Buffer:
+    return pa.py_buffer(np.packbits(ok, bitorder="little"))
+
+
+def _arrow_column(values: np.ndarray) -> pa.Array:
+    """One column for Parquet: NaN and None stored as null (as pandas stores them), text as
+    string. Built from buffers: ``pa.array`` on a numpy array imports pandas, which a log ->
+    Parquet conversion otherwise never needs (0.35-0.4 s)."""
+    n = values.size
+    if values.dtype == np.float64:
+        values = np.ascontiguousarray(values)
+        ok = ~np.isnan(values)
+        return pa.Array.from_buffers(pa.float64(), n, [_validity(ok), pa.py_buffer(values)],
+                                     null_count=int(n - np.count_nonzero(ok)))
+    if values.dtype.kind == "O":
+        items = values.tolist()
+        ok = np.array([isinstance(v, str) for v in items], dtype=bool)
+        missing = [v is None or (isinstance(v, float) and v != v) for v in items]
+        if all(k or m for k, m in zip(ok.tolist(), missing)):  # text and gaps only
+            enc = [v.encode() if k else b"" for v, k in zip(items, ok.tolist())]
+            offsets = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum([len(e) for e in enc], out=offsets[1:])
+            return pa.Array.from_buffers(pa.large_string(), n, [_validity(ok), pa.py_buffer(offsets),
+                                                                 pa.py_buffer(b"".join(enc))],
+                                         null_count=int(n - np.count_nonzero(ok)))
+    return pa.array(values, from_pandas=True)  # other types (only in frames built by hand)
+
+
+def arrow_table(frame: Frame | FrameTable) -> pa.Table:
+    """The frame's rows as an Arrow table, column by column: the same table whether the frame
+    is a pandas :class:`Frame` or a :class:`FrameTable` (tested)."""
+    if isinstance(frame, FrameTable):
+        names, get = list(frame.names), frame.column
+    else:
+        names, get = [str(c) for c in frame.data.columns], (lambda n: frame.data[n].to_numpy())
+    return pa.Table.from_arrays([_arrow_column(np.asarray(get(n))) for n in names], names=names)
+
+
+def _event_records(frame: Frame | FrameTable) -> list[dict]:
+    if isinstance(frame, FrameTable):
+        return frame.event_records()
+    return frame.events.replace({np.nan: None}).to_dict(orient="records")
+
+
+def save_frame(frame: Frame | FrameTable, path: str | Path, *, protect=()) -> Path:
     """Write ``frame`` to Parquet. Units, sign conventions, provenance and events go in
     the schema metadata under ``mares_logs.frame`` (JSON). Atomic (temporary file +
     rename); refuses to overwrite the frame's source log or any ``protect`` path."""
     path = Path(path)
-    table = pa.Table.from_pandas(frame.data, preserve_index=False)
-    events = frame.events.replace({np.nan: None}).to_dict(orient="records")
+    table = arrow_table(frame)
     meta = {
         "format_version": 1,
         "tool_version": __version__,
-        "columns": _column_meta(frame),
+        "columns": _column_meta(table.column_names),
         "meta": frame.meta.to_dict(),
-        "events": events,
+        "events": _event_records(frame),
     }
-    existing = table.schema.metadata or {}
-    table = table.replace_schema_metadata({**existing, META_KEY: json.dumps(meta, default=str).encode()})
+    table = table.replace_schema_metadata({META_KEY: json.dumps(meta, default=str).encode()})
     with atomic_path(path, protect=[frame.meta.source_path, *protect], what="frame") as tmp:
         write_table(table, tmp)
     return path
@@ -53,6 +95,8 @@ def save_frame(frame: Frame, path: str | Path, *, protect=()) -> Path:
 
 def load_frame(path: str | Path, *, check: bool = True) -> Frame:
     """Read a frame written by :func:`save_frame` (and validate it)."""
+    import pandas as pd
+
     table, info = read_with_meta(path, META_KEY, "a frame")
     data = table.to_pandas()
     events = pd.DataFrame(info.get("events") or [])
@@ -88,9 +132,11 @@ def csv_header(name: str, unit: str) -> str:
     return f"{name} [{unit}]" if unit else name
 
 
-def save_frame_csv(frame: Frame, path: str | Path) -> Path:
+def save_frame_csv(frame: Frame | FrameTable, path: str | Path) -> Path:
     """The frame's data as CSV, one row per sample time, header ``name [unit]`` (``depth_m [m]``);
     empty cells where a signal was not sampled. Events and provenance stay in the Parquet form."""
+    if isinstance(frame, FrameTable):
+        frame = frame.to_frame()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = frame.data.rename(columns={c: csv_header(c, column_unit(c)) for c in frame.data.columns})
@@ -98,6 +144,6 @@ def save_frame_csv(frame: Frame, path: str | Path) -> Path:
     return path
 
 
-def write_frame(frame: Frame, path: str | Path) -> Path:
+def write_frame(frame: Frame | FrameTable, path: str | Path) -> Path:
     """Save ``frame`` as Parquet or CSV, by the extension of ``path`` (:func:`output_format`)."""
     return save_frame_csv(frame, path) if output_format(path) == "csv" else save_frame(frame, path)

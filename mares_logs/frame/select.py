@@ -8,6 +8,7 @@ import numpy as np
 
 from ..errors import InputError
 from .core import Frame
+from .table import FrameTable
 
 
 def parse_time(text: str | float | None, start_time_unix_s: float | None, what: str = "time") -> float | None:
@@ -31,7 +32,8 @@ def parse_time(text: str | float | None, start_time_unix_s: float | None, what: 
     return when.timestamp() - float(start_time_unix_s)
 
 
-def select_time(frame: Frame, start: str | float | None = None, end: str | float | None = None) -> Frame:
+def select_time(frame: Frame | FrameTable, start: str | float | None = None,
+                end: str | float | None = None) -> Frame | FrameTable:
     """The rows and events with ``start <= t_s <= end`` (times kept as in the whole log); the
     range is recorded in ``meta.extra["time_range_s"]``. An empty selection is an InputError."""
     t0 = parse_time(start, frame.meta.start_time_unix_s, "--start")
@@ -48,11 +50,14 @@ def select_time(frame: Frame, start: str | float | None = None, end: str | float
         span = f"{t[0]:.1f} to {t[-1]:.1f} s" if t.size else "no samples"
         raise InputError(f"{frame.meta.source_path or 'log'}: no samples between --start and --end "
                          f"({lo:g} to {hi:g} s; the log spans {span})")
+    extra = {**frame.meta.extra, "time_range_s": [None if t0 is None else float(t0),
+                                                   None if t1 is None else float(t1)]}
+    if isinstance(frame, FrameTable):
+        et = np.array([e[0] for e in frame.events], dtype=float)
+        return frame.take(keep, (et >= lo) & (et <= hi)).with_meta(extra=extra)
     data = frame.data.loc[keep].reset_index(drop=True)
     ev = frame.events
     if len(ev):
         et = ev["t_s"].to_numpy(dtype=float)
         ev = ev.loc[(et >= lo) & (et <= hi)].reset_index(drop=True)
-    extra = {**frame.meta.extra, "time_range_s": [None if t0 is None else float(t0),
-                                                   None if t1 is None else float(t1)]}
     return Frame(data, ev, frame.meta).with_meta(extra=extra)

@@ -7,27 +7,66 @@ import numpy as np
 from ..errors import FrameValidationError
 from .columns import COLUMN_BY_NAME, EVENT_KINDS, REQUIRED
 from .core import EXTENSION_PREFIX, Frame
+from .table import EVENT_FIELDS, FrameTable
 
 
-def problems(frame: Frame) -> list[str]:
+def _present(values: np.ndarray) -> np.ndarray:
+    """Sampled entries: not NaN (floats), not None / NaN / pandas NA (text)."""
+    if values.dtype.kind == "f":
+        return ~np.isnan(values)
+    if values.dtype.kind != "O":
+        return np.ones(values.shape, dtype=bool)
+    return np.fromiter((v is not None and not (isinstance(v, float) and v != v)
+                        and type(v).__name__ not in ("NAType", "NaTType") for v in values),
+                       dtype=bool, count=values.size)
+
+
+class _Columns:
+    """What validation reads of a :class:`Frame` or a :class:`FrameTable`: column names,
+    each column as an array with its dtype, the events' columns and kinds."""
+
+    def __init__(self, frame: Frame | FrameTable):
+        if isinstance(frame, FrameTable):
+            self.names = list(frame.names)
+            self._get = frame.column
+            self.dtypes = {n: frame.column(n).dtype for n in self.names}
+            self.event_columns = set(EVENT_FIELDS) if frame.events else set()
+            self.event_kinds = {str(e[1]) for e in frame.events}
+        else:
+            data = frame.data
+            self.names = list(data.columns)
+            self._get = lambda n: data[n].to_numpy()
+            self.dtypes = {n: data[n].dtype for n in self.names}
+            ev = frame.events
+            self.event_columns = set(ev.columns) if len(ev) else set()
+            self.event_kinds = set(ev["kind"].astype(str)) if len(ev) and "kind" in ev.columns else set()
+        self.has_events = bool(self.event_columns)
+
+    def values(self, name: str) -> np.ndarray:
+        return self._get(name)
+
+
+def problems(frame: Frame | FrameTable) -> list[str]:
     """Every violation of the declaration, as human-readable strings (empty if valid)."""
     out: list[str] = []
-    data = frame.data
+    cols = _Columns(frame)
+    names = set(cols.names)
     where = frame.meta.source_path or "frame"
     for name in REQUIRED:
-        if name not in data.columns:
+        if name not in names:
             out.append(f"missing required column '{name}'")
-        elif name != "t_s" and not data[name].notna().any():
+        elif name != "t_s" and not _present(cols.values(name)).any():
             out.append(f"required column '{name}' has no samples")
-    for name in data.columns:
+    for name in cols.names:
         if name not in COLUMN_BY_NAME and not name.startswith(EXTENSION_PREFIX):
             out.append(f"unknown column '{name}' (declare it in frame/columns.py or prefix it "
                        f"'{EXTENSION_PREFIX}')")
-    if "t_s" in data.columns:
-        t = data["t_s"].to_numpy()
+    t_all = None
+    if "t_s" in names:
+        t = cols.values("t_s")
         if t.dtype != np.float64:
             out.append(f"t_s must be float64, is {t.dtype}")
-        t = t.astype(float, copy=False)
+        t = t_all = t.astype(float, copy=False)
         if not np.all(np.isfinite(t)):
             out.append(f"t_s has {int(np.sum(~np.isfinite(t)))} non-finite values")
         elif t.size > 1:
@@ -37,16 +76,15 @@ def problems(frame: Frame) -> list[str]:
                 i = int(bad[0])
                 out.append(f"t_s not strictly increasing: {bad.size} steps, first at row {i + 1} "
                            f"(t={t[i]:.6f} s then {t[i + 1]:.6f} s)")
-    for name in data.columns:
+    for name in cols.names:
         col = COLUMN_BY_NAME.get(name)
         if col is None:
             continue
-        series = data[name]
         if col.dtype == "float64":
-            if series.dtype.kind != "f":
-                out.append(f"column '{name}' must be float64, is {series.dtype}")
+            if cols.dtypes[name].kind != "f":
+                out.append(f"column '{name}' must be float64, is {cols.dtypes[name]}")
                 continue
-            values = series.to_numpy(dtype=float)
+            values = cols.values(name).astype(float, copy=False)
             inf = np.isinf(values)
             if inf.any():
                 out.append(f"column '{name}' has {int(inf.sum())} infinite values")
@@ -56,28 +94,28 @@ def problems(frame: Frame) -> list[str]:
                 outside = finite & ((values < lo) | (values > hi))
                 if outside.any():
                     i = int(np.flatnonzero(outside)[0])
-                    t_at = float(data["t_s"].iloc[i]) if "t_s" in data else float("nan")
+                    t_at = float(t_all[i]) if t_all is not None else float("nan")
                     out.append(f"column '{name}' [{col.unit}] has {int(outside.sum())} values outside "
                                f"physical bounds [{lo}, {hi}], first {values[i]:.6g} at t={t_at:.3f} s")
         else:
             if col.allowed is not None:
-                present = series.dropna().unique()  # a few distinct values in 10^5 rows
+                values = cols.values(name)
+                present = set(values[_present(values)].tolist())  # a few distinct values in 10^5 rows
                 bad_values = sorted({str(v) for v in present} - set(col.allowed))
                 if bad_values:
                     out.append(f"column '{name}' has values {bad_values[:5]} not in {list(col.allowed)}")
-    ev = frame.events
-    if len(ev):
+    if cols.has_events:
         for c in ("t_s", "kind", "text"):
-            if c not in ev.columns:
+            if c not in cols.event_columns:
                 out.append(f"events table lacks column '{c}'")
-        if "kind" in ev.columns:
-            bad_kinds = sorted(set(ev["kind"].astype(str)) - set(EVENT_KINDS))
+        if "kind" in cols.event_columns:
+            bad_kinds = sorted(cols.event_kinds - set(EVENT_KINDS))
             if bad_kinds:
                 out.append(f"events have unknown kinds {bad_kinds}")
     return [f"{where}: {p}" for p in out]
 
 
-def validate(frame: Frame) -> Frame:
+def validate(frame: Frame | FrameTable) -> Frame | FrameTable:
     """Raise :class:`FrameValidationError` listing every problem; return the frame if valid."""
     found = problems(frame)
     if found:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError, LogFormatError, MaresError, MissingChannelError
-from ..frame import REQUIRED, Frame, FrameMeta, assemble, load_frame
+from ..frame import REQUIRED, Frame, FrameMeta, FrameTable, assemble_table, load_frame, validate
 from ..frame.assemble import drop_time_outliers, time_outliers
 from . import registry
 from .mapping import Mapping, MappingReport, apply_mapping, load_mapping, presets, select_preset
@@ -32,12 +32,22 @@ FRAME_SUFFIXES = (".parquet", ".pq")
 
 @dataclass
 class IngestResult:
-    frame: Frame
+    """What :func:`open_log` made of a log: the validated frame's columns (``table``; the
+    pandas :class:`Frame` is ``frame``, built on first use), and how it was decoded and mapped."""
+
+    table: FrameTable
     raw_report: DecodeReport
     mapping_report: MappingReport
     preset_name: str
     format: str
     notes: list[str] = field(default_factory=list)  # how the format and mapping were chosen
+    _frame: Frame | None = field(default=None, repr=False)
+
+    @property
+    def frame(self) -> Frame:
+        if self._frame is None:
+            self._frame = self.table.to_frame()
+        return self._frame
 
 
 def _as_mapping(mapping: str | Path | Mapping | None) -> Mapping | None:
@@ -248,15 +258,14 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
     # messages before the first sensor sample are kept; a stray timestamp is not)
     firsts = [float(np.nanmin(s.t)) for s in result.signals if s.t.size and np.isfinite(s.t).any()]
     t0 = min(firsts)
-    events = result.events
-    if len(events):
-        near = events["t_s"] >= t0 - 3600.0
-        if near.any():
-            t0 = min(t0, float(events.loc[near, "t_s"].min()))
-        if not near.all():
-            notes.append(f"{int((~near).sum())} events timed more than an hour before the first sample "
-                         "dropped (bad timestamps)")
-            events = events[near].reset_index(drop=True)
+    events = result.event_tuples
+    near = [e for e in events if e[0] >= t0 - 3600.0]
+    if near:
+        t0 = min(t0, min(e[0] for e in near))
+    if len(near) < len(events):
+        notes.append(f"{len(events) - len(near)} events timed more than an hour before the first sample "
+                     "dropped (bad timestamps)")
+    events = near
     start_unix = None
     if raw.clock == "unix":
         start_unix = t0
@@ -283,10 +292,11 @@ def open_log(path: str | Path, *, mapping: str | Path | Mapping | None = None, v
     meta = FrameMeta(start_time_unix_s=start_unix, source_path=str(path), source_format=raw.format,
                      mapping=m.name, vehicle=vehicle_name, ingest_report=ingest_report, extra=extra)
     raw.tables = {}  # nothing below reads them: free what the signals do not hold before assembling
-    frame, _ = assemble(result.signals, t0=t0, events=events, meta=meta, start_time_is_unix=False)
+    table, _ = assemble_table(result.signals, t0=t0, events=events, meta=meta, start_time_is_unix=False)
+    validate(table)
     if raw.report.stopped_early:
         notes.append(f"partial: {_damage_sentence(raw.report)}; everything before it was ingested")
-    return IngestResult(frame=frame, raw_report=raw.report, mapping_report=rep, preset_name=m.name,
+    return IngestResult(table=table, raw_report=raw.report, mapping_report=rep, preset_name=m.name,
                         format=raw.format, notes=notes)
 
 

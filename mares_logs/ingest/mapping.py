@@ -39,7 +39,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from .. import config
 from ..errors import ConfigError
@@ -476,8 +475,21 @@ class MappingReport:
 @dataclass
 class MappingResult:
     signals: list[Signal]
-    events: pd.DataFrame
+    event_tuples: list[tuple[float, str, str, str]]  # (t on the log's clock [s], kind, text, source)
     report: MappingReport
+
+    @property
+    def events(self):
+        """The events as a DataFrame (columns t_s, kind, text, source; t_s on the log's clock)."""
+        from ..frame import empty_events
+
+        if not self.event_tuples:
+            return empty_events()
+        import pandas as pd
+
+        ev = pd.DataFrame(self.event_tuples, columns=["t_s", "kind", "text", "source"])
+        ev["t_s"] = ev["t_s"].astype(float)
+        return ev
 
 
 def _resolve_table(raw: RawLog, source: Any) -> RawTable | None:
@@ -828,11 +840,4 @@ def apply_mapping(raw: RawLog, mapping: Mapping, vehicle=None, vehicle_label: st
         rest = [f for f in raw.tables[name].fields if f not in fields]
         if rest:
             report.unmapped_fields[name] = rest
-    ev = pd.DataFrame(events, columns=["t_s", "kind", "text", "source"]) if events else None
-    if ev is None:
-        from ..frame import empty_events
-
-        ev = empty_events()
-    else:
-        ev["t_s"] = ev["t_s"].astype(float)
-    return MappingResult(signals=signals, events=ev, report=report)
+    return MappingResult(signals=signals, event_tuples=[(float(e[0]), *e[1:]) for e in events], report=report)

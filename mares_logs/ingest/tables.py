@@ -28,14 +28,16 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from ..errors import ConfigError, LogFormatError
 from ..paths import check_input_file
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
+
+if TYPE_CHECKING:  # imported where a table is read: sniffing a log must not load pandas
+    import pandas as pd
 
 TIME_CANDIDATES = ("t_s", "time_s", "t", "time", "timestamp", "stamp", "time_unix_s", "datetime", "date_time")
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -47,6 +49,8 @@ _DAY = 86400.0
 
 
 def _options(options: dict[str, Any] | None, path: Path) -> dict[str, Any]:
+    import pandas as pd
+
     opts = dict(DEFAULT_OPTIONS)
     for k, v in (options or {}).items():
         if k not in DEFAULT_OPTIONS:
@@ -78,6 +82,8 @@ def table_files(path: Path) -> list[Path]:
 
 
 def _read(path: Path, opts: dict[str, Any]) -> pd.DataFrame:
+    import pandas as pd
+
     try:
         if path.suffix.lower() in PARQUET_SUFFIXES:
             return pd.read_parquet(path)
@@ -135,12 +141,16 @@ def _clock_seconds(values: pd.Series) -> tuple[np.ndarray, int]:
 
 def _unix_seconds(ts: pd.Series) -> np.ndarray:
     """UTC datetimes (any resolution: pandas picks s, ms, us or ns) -> Unix seconds, NaN for NaT."""
+    import pandas as pd
+
     secs = (ts - pd.Timestamp(0, tz="UTC")) / pd.Timedelta(seconds=1)
     return secs.to_numpy(dtype=np.float64, na_value=np.nan)
 
 
 def _times(col: pd.Series, path: Path, opts: dict[str, Any], rep: DecodeReport) -> tuple[np.ndarray, str]:
     """The time column in seconds, and how it was read ("unix", "relative", "clock")."""
+    import pandas as pd
+
     unit = opts["time_unit"]
     if pd.api.types.is_datetime64_any_dtype(col):  # Parquet timestamps
         return _unix_seconds(pd.to_datetime(col, utc=True)), "unix"
@@ -164,6 +174,8 @@ def _times(col: pd.Series, path: Path, opts: dict[str, Any], rep: DecodeReport) 
 
 
 def _field(values: pd.Series, name: str, path: Path, rep: DecodeReport) -> np.ndarray:
+    import pandas as pd
+
     if pd.api.types.is_bool_dtype(values):
         return values.astype(np.float64).to_numpy()
     if pd.api.types.is_numeric_dtype(values):
