@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mares_logs.ingest import mcap_decoder
-from mares_logs.ingest.mcap_records import walk
+from mares_logs.ingest.mcap_records import walk, walk_indexed
 
 
 def _s(text: str) -> bytes:
@@ -110,3 +110,75 @@ def test_too_large_and_unrequested_messages_are_counted_with_their_times(tmp_pat
     assert raw.report.skipped == {"message_too_large": 1, "topic_not_requested": 1}
     counts = {c.name: (c.count, c.decoded) for c in raw.channels}
     assert counts == {"/a": (2, 1), "/b": (1, 0)}
+
+
+def _index_of(recs: bytes) -> np.ndarray:
+    got = walk(recs, mcap_decoder._KNOWN_OPS_TABLE)
+    return got.offset[got.op == 0x05]
+
+
+def test_walk_through_the_message_index_is_the_walk():
+    recs = _schema(1) + _channel(1, 1, "/a")
+    for i in range(30):
+        recs += _message(1, i, {"x": float(i)})
+        if i == 10:
+            recs += _channel(2, 1, "/b")  # an unindexed record between two messages
+    table = mcap_decoder._KNOWN_OPS_TABLE
+    full = walk(recs, table)
+    idx = _index_of(recs)
+    fast = walk_indexed(recs, table, idx[::-1].copy())  # any order: per-channel lists are concatenated
+    assert fast is not None
+    for f in ("offset", "op", "length"):
+        assert np.array_equal(getattr(fast, f), getattr(full, f))
+    assert walk_indexed(recs, table, idx[1:]) is None  # a message the index does not list
+    assert walk_indexed(recs, table, idx + 1) is None  # offsets that are not records
+    assert walk_indexed(recs, table, np.r_[idx, idx[:1]]) is None  # a listed twice
+    assert walk_indexed(recs + b"\x05\x01", table, idx) is None  # a bad tail: the walk says so
+
+
+def _writer_file(path, chunk_size):
+    from mcap.writer import Writer
+
+    with open(path, "wb") as fh:
+        w = Writer(fh, chunk_size=chunk_size)
+        w.start()
+        sid = w.register_schema("S", "jsonschema", b"{}")
+        ch = [w.register_channel(f"/t{k}", "json", sid) for k in range(3)]
+        for i in range(600):
+            w.add_message(ch[i % 3], log_time=1000 * i, publish_time=1000 * i, data=json.dumps(
+                {"i": float(i), "k": i % 3}).encode())
+        w.finish()
+
+
+def test_a_damaged_message_index_changes_nothing(tmp_path, monkeypatch):
+    from mares_logs.ingest import mcap_records
+
+    walks = []
+    real_walk = mcap_records.walk
+    monkeypatch.setattr(mcap_records, "walk", lambda *a: walks.append(1) or real_walk(*a))
+    good = tmp_path / "good.mcap"
+    _writer_file(good, 2048)
+    data = bytearray(good.read_bytes())
+    ref = mcap_decoder.DECODER.decode(good)
+    assert walks == []  # every chunk framed through its index
+    # every MessageIndex record (opcode 0x07) after the first chunk: offsets shifted by one
+    pos, hits, chunks = 8, 0, 0
+    while pos + 9 <= len(data):
+        op, ln = struct.unpack_from("<BQ", data, pos)
+        chunks += op == 0x06
+        if op == 0x07 and ln >= 6 + 16:
+            struct.pack_into("<Q", data, pos + 9 + 6 + 8, struct.unpack_from("<Q", data, pos + 9 + 6 + 8)[0] + 1)
+            hits += 1
+        if op in (0x0F, 0x02):
+            break
+        pos += 9 + ln
+    assert hits >= 3
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    got = mcap_decoder.DECODER.decode(bad)
+    assert len(walks) == chunks > 1  # each chunk (all have a damaged index) was walked instead
+    assert got.report.to_dict() == ref.report.to_dict() and not ref.report.skipped
+    for name, tb in ref.tables.items():
+        assert np.array_equal(tb.t, got.tables[name].t)
+        assert tb.fields["i"].tolist() == got.tables[name].fields["i"].tolist()
+    assert sum(len(tb) for tb in ref.tables.values()) == 600

@@ -44,17 +44,18 @@ def _arrow_column(values: np.ndarray) -> pa.Array:
         ok = ~np.isnan(values)
         return pa.Array.from_buffers(pa.float64(), n, [_validity(ok), pa.py_buffer(values)],
                                      null_count=int(n - np.count_nonzero(ok)))
-    if values.dtype.kind == "O":
-        items = values.tolist()
-        ok = np.array([isinstance(v, str) for v in items], dtype=bool)
-        missing = [v is None or (isinstance(v, float) and v != v) for v in items]
-        if all(k or m for k, m in zip(ok.tolist(), missing)):  # text and gaps only
-            enc = [v.encode() if k else b"" for v, k in zip(items, ok.tolist())]
-            offsets = np.zeros(n + 1, dtype=np.int64)
-            np.cumsum([len(e) for e in enc], out=offsets[1:])
-            return pa.Array.from_buffers(pa.large_string(), n, [_validity(ok), pa.py_buffer(offsets),
-                                                                 pa.py_buffer(b"".join(enc))],
-                                         null_count=int(n - np.count_nonzero(ok)))
+    items = values.tolist() if values.dtype.kind == "O" else None
+    if items is not None and set(map(type, items)) <= {str, type(None), float} and all(
+            v != v for v in items if type(v) is float):  # text, and gaps as None or NaN
+        ok = np.array([type(v) is str for v in items], dtype=bool)
+        enc = [v.encode() for v in values[ok].tolist()]
+        lengths = np.zeros(n, dtype=np.int64)
+        lengths[ok] = np.fromiter(map(len, enc), dtype=np.int64, count=len(enc))
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(lengths, out=offsets[1:])
+        return pa.Array.from_buffers(pa.large_string(), n, [_validity(ok), pa.py_buffer(offsets),
+                                                             pa.py_buffer(b"".join(enc))],
+                                     null_count=int(n - np.count_nonzero(ok)))
     return pa.array(values, from_pandas=True)  # other types (only in frames built by hand)
 
 

@@ -16,6 +16,8 @@ def _present(values: np.ndarray) -> np.ndarray:
         return ~np.isnan(values)
     if values.dtype.kind != "O":
         return np.ones(values.shape, dtype=bool)
+    if set(map(type, values.tolist())) <= {str, type(None)}:  # what assembly makes: one C pass
+        return np.not_equal(values, None)
     return np.fromiter((v is not None and not (isinstance(v, float) and v != v)
                         and type(v).__name__ not in ("NAType", "NaTType") for v in values),
                        dtype=bool, count=values.size)

@@ -54,7 +54,7 @@ MAGIC = b"\x89MCAP0\r\n"
 MAGIC_CRLF_STRIPPED = b"\x89MCAP0\n"  # what a CRLF->LF text conversion leaves of the magic
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
-OP_ATTACHMENT, OP_METADATA, OP_DATA_END = 0x09, 0x0C, 0x0F
+OP_MESSAGE_INDEX, OP_ATTACHMENT, OP_METADATA, OP_DATA_END = 0x07, 0x09, 0x0C, 0x0F
 KNOWN_OPS = frozenset(range(0x01, 0x10)) | frozenset(range(0x80, 0x100))  # spec + private records
 _KNOWN_OPS_TABLE = np.array([op in KNOWN_OPS for op in range(256)])
 
@@ -540,11 +540,14 @@ class _McapStream:
         self.report.skip("message_decode_error")
         self.decode_errors[ch.topic] = self.decode_errors.get(ch.topic, 0) + 1
 
-    def _records_in(self, buf: bytes) -> None:
+    def _records_in(self, buf: bytes, index: np.ndarray | None = None) -> None:
         """Records packed in ``buf`` (a decompressed chunk). Framing, channel ids and times of
-        all its messages are read as arrays (:mod:`.mcap_records`); messages are then handed
-        to their channels a channel at a time, in file order within each channel."""
-        recs = mcap_records.walk(buf, _KNOWN_OPS_TABLE)
+        all its messages are read as arrays (:mod:`.mcap_records`; through the chunk's
+        MessageIndex offsets when they describe it exactly); messages are then handed to their
+        channels a channel at a time, in file order within each channel."""
+        recs = None if index is None else mcap_records.walk_indexed(buf, _KNOWN_OPS_TABLE, index)
+        if recs is None:
+            recs = mcap_records.walk(buf, _KNOWN_OPS_TABLE)
         if not recs.intact:
             self.report.skip("chunk_malformed_tail")
         is_msg = recs.op == OP_MESSAGE
@@ -568,7 +571,7 @@ class _McapStream:
             self.report.skip("record_malformed", int(np.count_nonzero(short)))
             offs, lens = offs[~short], lens[~short]
         cids, times = mcap_records.message_fields(buf, offs, self.use_publish)
-        for cid in np.unique(cids).tolist():
+        for cid in np.flatnonzero(np.bincount(cids)).tolist():  # channel ids present, ascending
             sel = cids == cid
             o, ln, t = offs[sel], lens[sel], times[sel]
             ch = self.channels.get(cid)
@@ -622,7 +625,30 @@ class _McapStream:
         elif op == OP_METADATA:
             self._metadata(body)
 
-    def _chunk(self, body: bytes, offset: int) -> None:
+    def _message_index(self, fh, pos: int) -> tuple[np.ndarray | None, int]:
+        """The MessageIndex records right after a chunk (``fh`` at ``pos``, their start): the
+        message offsets they list (None if there are none or one is malformed) and where they
+        end. Anything else is left for the main loop (``fh`` is put back where it ends)."""
+        parts, ok = [], True
+        while True:
+            hdr = fh.read(9)
+            if len(hdr) == 9:
+                op, ln = _REC_HEAD.unpack(hdr)
+                if op == OP_MESSAGE_INDEX and pos + 9 + ln <= self.size:
+                    body = fh.read(ln)
+                    pos += 9 + ln
+                    k = struct.unpack_from("<I", body, 2)[0] if len(body) >= 6 else -1
+                    if k < 0 or k % 16 or 6 + k > len(body):
+                        ok = False
+                    else:
+                        parts.append(np.frombuffer(body, dtype="<u8", count=k // 8, offset=6)[1::2])
+                    continue
+            fh.seek(pos)
+            if not ok or not parts:
+                return None, pos
+            return np.concatenate(parts), pos
+
+    def _chunk(self, body: bytes, offset: int, index: np.ndarray | None = None) -> None:
         try:
             _st, _et, usize, crc = struct.unpack_from("<QQQI", body, 0)
             comp, p = _read_str(body, 28)
@@ -672,7 +698,7 @@ class _McapStream:
             self.report.skip("chunk_crc_mismatch")
             self.report.notes.append(f"chunk at byte {offset}: CRC mismatch, chunk skipped")
             return
-        self._records_in(raw)
+        self._records_in(raw, index)
         self._flush()
 
     def _preload_summary(self, fh) -> None:
@@ -755,7 +781,9 @@ class _McapStream:
                 else:
                     body = fh.read(ln)
                     if op == OP_CHUNK:
-                        self._chunk(body, pos)
+                        index, index_end = self._message_index(fh, pos + 9 + ln)
+                        self._chunk(body, pos, index)
+                        ln = index_end - pos - 9  # the MessageIndex records were read too
                     elif op == OP_MESSAGE:
                         rep.records_read += 1
                         try:

@@ -20,6 +20,7 @@ import numpy as np
 
 _REC_HEAD = struct.Struct("<BQ")
 MESSAGE_HEAD_BYTES = 22  # channel_id + sequence + log_time + publish_time
+MESSAGE_OP = 0x05
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,52 @@ def walk(buf: bytes, known_ops: np.ndarray) -> ChunkRecords:
     return ChunkRecords(offset, op, length, intact)
 
 
+def walk_indexed(buf: bytes, known_ops: np.ndarray, message_offsets: np.ndarray) -> ChunkRecords | None:
+    """The records of ``buf`` found through the chunk's MessageIndex offsets, or None when the
+    index does not describe ``buf`` exactly (then :func:`walk` it).
+
+    Every indexed offset must hold a Message record; the records between and around them
+    (Schema, Channel... which the index does not list) are walked one by one, and each such
+    stretch must end exactly where the next indexed message starts, the last one exactly at
+    the end of ``buf``: the result is then the very list :func:`walk` gives, without a Python
+    step per message. A missing, partial or damaged index only costs the walk."""
+    n = len(buf)
+    offs = np.sort(message_offsets.astype(np.int64))
+    if offs.size == 0 or offs[0] < 0 or int(offs[-1]) + 9 > n or (offs[1:] == offs[:-1]).any():
+        return None
+    b = np.frombuffer(buf, dtype=np.uint8)
+    if not (b[offs] == MESSAGE_OP).all():
+        return None
+    length = _gather(b, offs + 1, "<u8")
+    if (length > n).any():
+        return None
+    length = length.astype(np.int64)
+    ends = offs + 9 + length
+    gap_from = np.concatenate(([0], ends))
+    gap_to = np.concatenate((offs, [n]))
+    if (gap_from > gap_to).any():  # overlapping records: not an index of this chunk
+        return None
+    extra_off: list[int] = []
+    unpack = _REC_HEAD.unpack_from
+    for a, z in zip(gap_from[gap_from < gap_to].tolist(), gap_to[gap_from < gap_to].tolist()):
+        pos = a
+        while pos + 9 <= z:
+            op, ln = unpack(buf, pos)
+            if not known_ops[op] or op == MESSAGE_OP:  # an unindexed message: the index is partial
+                return None
+            extra_off.append(pos)
+            pos += 9 + ln
+        if pos != z:
+            return None
+    if extra_off:
+        e = np.array(extra_off, dtype=np.int64)
+        offs = np.concatenate((offs, e))
+        order = np.argsort(offs, kind="stable")
+        offs = offs[order]
+        length = np.concatenate((length, _gather(b, e + 1, "<u8").astype(np.int64)))[order]
+    return ChunkRecords(offs, b[offs], length, True)
+
+
 def message_fields(buf: bytes, offset: np.ndarray, publish_time: bool) -> tuple[np.ndarray, np.ndarray]:
     """Channel id (uint16) and the chosen timestamp [ns] (int64) of the message records at
     ``offset`` (each at least ``MESSAGE_HEAD_BYTES`` long)."""
@@ -80,4 +127,4 @@ def message_fields(buf: bytes, offset: np.ndarray, publish_time: bool) -> tuple[
     return cid, t
 
 
-__all__ = ["MESSAGE_HEAD_BYTES", "ChunkRecords", "message_fields", "walk"]
+__all__ = ["MESSAGE_HEAD_BYTES", "MESSAGE_OP", "ChunkRecords", "message_fields", "walk", "walk_indexed"]
