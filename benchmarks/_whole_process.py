@@ -54,12 +54,17 @@ def byte_compile() -> None:
 
 def compare(log: Path, peer_code: str, repeat: int, target: float, label: str) -> float:
     """Print and return peer / ours for whole processes: ``mares-analyze ingest LOG -o x.parquet -q``
-    against ``python -c PEER_CODE LOG``, both byte-compiled (:func:`byte_compile`)."""
+    against ``python -c PEER_CODE LOG``, both byte-compiled (:func:`byte_compile`), runs
+    alternated, best of ``repeat`` each."""
     byte_compile()
+    ours = ours_cpu = peer = peer_cpu = float("inf")
     with tempfile.TemporaryDirectory() as d:
         out = os.path.join(d, "frame.parquet")
-        ours, ours_cpu = best_process_time(cli() + ["ingest", str(log), "-o", out, "-q"], repeat)
-    peer, peer_cpu = best_process_time([sys.executable, "-c", peer_code, str(log)], repeat)
+        for _ in range(repeat):  # alternated, so that the machine's drift in speed hits both
+            w, c = best_process_time(cli() + ["ingest", str(log), "-o", out, "-q"], 1)
+            ours, ours_cpu = min(ours, w), min(ours_cpu, c)
+            w, c = best_process_time([sys.executable, "-c", peer_code, str(log)], 1)
+            peer, peer_cpu = min(peer, w), min(peer_cpu, c)
     ratio, ratio_cpu = peer / ours, peer_cpu / ours_cpu
     print(f"whole process, best of {repeat}: peer {label} {peer:.2f} s, "
           f"'mares-analyze ingest LOG -o frame.parquet' {ours:.2f} s: ratio {ratio:.1f}x wall "
