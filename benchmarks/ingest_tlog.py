@@ -7,8 +7,8 @@ about 540,000 messages), then times
 
 (a) the peer: ``mavutil.mavlink_connection(path)`` + ``recv_match()`` until the end;
 (b) :func:`mares_logs.ingest.tlog.decode_tlog` (framing, CRC, filter, bulk decode);
-(c) full ingest to a standard frame via ``mares_logs.ingest.open_log`` when the mapping
-    engine is present,
+(c) full ingest to the validated standard frame (its columns, what ``ingest`` writes) via
+    ``mares_logs.ingest.open_log``,
 
 prints throughput and the ratio (a)/(b) (target >= 5x), then (d) the same as whole processes:
 ``mares-analyze ingest LOG -o frame.parquet`` against a pymavlink script (target >= 10x),
@@ -118,9 +118,8 @@ def _child_decode(path: str, full: bool, q) -> None:
             frame_info = None
         else:
             t = time.perf_counter()
-            res = open_log(path)
-            frame = getattr(res, "frame", res)
-            frame_info = (time.perf_counter() - t, int(len(frame.data)))
+            res = open_log(path)  # the validated frame as columns (what 'ingest' writes)
+            frame_info = (time.perf_counter() - t, int(res.table.n_rows))
     from mares_logs.rss import peak_rss_mb  # the child's own peak (ru_maxrss would carry the parent's)
 
     q.put((dt, raw.report.records_read, frame_info, peak_rss_mb()))

@@ -467,11 +467,26 @@ def read_headers(arr: np.ndarray, starts: np.ndarray) -> Packets:
                    compid=compid, msgid=msgid)
 
 
+def dense_ids(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(keys, return_inverse=True)`` for non-negative integer keys, by counting
+    when they are below 2**20 (message ids: no sort of every packet)."""
+    if keys.size == 0 or int(keys.min()) < 0 or int(keys.max()) >= 1 << 20:
+        return np.unique(keys, return_inverse=True)
+    present = np.flatnonzero(np.bincount(keys))
+    lut = np.zeros(int(present[-1]) + 1, dtype=np.int64)
+    lut[present] = np.arange(present.size)
+    return present.astype(keys.dtype), lut[keys]
+
+
 def group_by(keys: np.ndarray):
     """Yield (key, indices) for each distinct key, indices ascending (file order)."""
     if keys.size == 0:
         return
-    order = np.argsort(keys, kind="stable")
+    lo = int(keys.min())
+    if int(keys.max()) - lo < 1 << 16:  # message ids, lengths: a 16-bit radix sort (3x faster)
+        order = np.argsort((keys - lo).astype(np.uint16), kind="stable")
+    else:
+        order = np.argsort(keys, kind="stable")
     k = keys[order]
     cut = np.flatnonzero(k[1:] != k[:-1]) + 1
     for a, b in zip(np.r_[0, cut].tolist(), np.r_[cut, k.size].tolist()):
@@ -481,7 +496,7 @@ def group_by(keys: np.ndarray):
 def check_crc(arr: np.ndarray, pk: Packets, dialect: Dialect) -> tuple[np.ndarray, np.ndarray]:
     """(known, crc_ok) per packet: is the msgid in the dialect, does its CRC match."""
     n = len(pk)
-    ids, inv = np.unique(pk.msgid, return_inverse=True)
+    ids, inv = dense_ids(pk.msgid)
     lays = [dialect.messages.get(i) for i in ids.tolist()]
     known = np.array([x is not None for x in lays], dtype=bool)[inv] if n else np.zeros(0, bool)
     extra = np.array([x.crc_extra if x else 0 for x in lays], dtype=np.uint16)[inv] if n else \

@@ -165,7 +165,9 @@ def _collect_block(arr: np.ndarray, starts: np.ndarray, dia: mb.Dialect, col: _C
     t_all = mb.tlog_times_us(arr, pk.start).astype(np.float64) * 1e-6
     t_min = float(t_all.min())
     col.t_min = t_min if col.t_min is None else min(col.t_min, t_min)
-    src_key, src_n = np.unique(pk.sysid[good].astype(np.int64) * 256 + pk.compid[good], return_counts=True)
+    counts = np.bincount(pk.sysid[good].astype(np.int64) * 256 + pk.compid[good], minlength=1)
+    src_key = np.flatnonzero(counts)  # (sysid, compid) pairs as sysid * 256 + compid, ascending
+    src_n = counts[src_key]
     for k, c in zip(src_key.tolist(), src_n.tolist()):
         col.sources[(k >> 8, k & 0xFF)] += c
     idx = np.flatnonzero(good)
