@@ -7,8 +7,11 @@ file). Record framing is read here rather than with ``mcap.reader`` for two reas
   truncated or corrupted file yields every message before the damage, and the report
   says at which byte and why it stopped. A chunk whose CRC or decompression fails but
   whose framing is intact is skipped and counted, and reading goes on after it.
-* speed: messages are not turned into ``mcap.records.Message`` objects; JSON payloads of
-  one channel in one chunk are parsed with a single ``json.loads`` of a JSON array.
+* speed: messages are not turned into ``mcap.records.Message`` objects; a chunk's record
+  framing, channel ids and times are read as arrays (:mod:`.mcap_records`: through the
+  chunk's MessageIndex records when they describe it exactly, else one Python step per
+  record); JSON payloads of one channel in one chunk are parsed with a single ``json.loads``
+  of a JSON array.
 
 Payload decoding goes through mcap's decoder factories: ``mcap_ros2.decoder.DecoderFactory``
 (cdr + ros2msg), ``mcap_protobuf.decoder.DecoderFactory`` (protobuf) and
