@@ -19,7 +19,9 @@ reported the damage.
 
 Options (``[decoder]`` / ``-O``): ``time`` (``"log_time"``: the bag's receive time, default;
 ``"header"``: the message's ``header.stamp``), ``max_array`` (default 64), ``topics``
-(list: decode only these).
+(list: decode only these), ``max_fields`` (1024) and ``max_message_bytes`` (8 MiB): the MCAP
+decoder's caps on hostile input, counted the same way (``message_fields_capped``,
+``message_too_large``).
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ OP_MSG_DATA, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTIO
 #: a record header or a chunk larger than this is taken as a corrupted length
 MAX_RECORD_BYTES = 256 << 20
 
-DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None}
+DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, "max_fields": 1024,
+                                   "max_message_bytes": 8 << 20}
 
 
 def _options(options: dict[str, Any] | None, path: Path, what: str) -> dict[str, Any]:
@@ -58,6 +61,9 @@ def _options(options: dict[str, Any] | None, path: Path, what: str) -> dict[str,
         raise ConfigError(f"{path}: {what} decoder option time must be 'log_time' or 'header', got {opts['time']!r}")
     if isinstance(opts["max_array"], bool) or not isinstance(opts["max_array"], int) or opts["max_array"] < 0:
         raise ConfigError(f"{path}: {what} decoder option max_array must be a non-negative integer")
+    for key in ("max_fields", "max_message_bytes"):
+        if isinstance(opts[key], bool) or not isinstance(opts[key], int) or opts[key] < 1:
+            raise ConfigError(f"{path}: {what} decoder option {key} must be a positive integer")
     if opts["topics"] is not None and (not isinstance(opts["topics"], list | tuple) or not all(
             isinstance(t, str) for t in opts["topics"])):
         raise ConfigError(f"{path}: {what} decoder option topics must be a list of topic names")
@@ -69,7 +75,8 @@ class _Topic:
 
     def __init__(self, topic: str, msgtype: str, encoding: str):
         self.topic, self.msgtype, self.encoding = topic, msgtype, encoding
-        self.times: list[int] = []
+        self.times: list[int] = []  # every message's (for the channel list)
+        self.kept_t: list[int] = []  # the messages kept for decoding (datas)
         self.datas: list[bytes] = []
         self.error = ""  # why its messages cannot be decoded (no type definition...)
         self.wanted = True
@@ -82,8 +89,24 @@ class _Collector:
     def __init__(self, path: Path, opts: dict[str, Any], report: DecodeReport, deserialize):
         self.path, self.opts, self.report = path, opts, report
         self.deserialize = deserialize  # (data, msgtype) -> message object
-        self.flat = _Flattener(int(opts["max_array"]))
+        self.flat = _Flattener(int(opts["max_array"]), int(opts["max_fields"]))
         self.topics = None if opts["topics"] is None else set(opts["topics"])
+        self.max_message = int(opts["max_message_bytes"])
+        self.too_large: dict[str, int] = {}
+
+    def add(self, c: _Topic, t_ns: int, data) -> None:
+        """One message of ``c``: counted and timed; kept for decoding unless its topic was not
+        requested or it is larger than ``max_message_bytes`` (both counted, as in MCAP files)."""
+        c.count += 1
+        c.times.append(t_ns)
+        if not c.wanted:
+            self.report.skip("topic_not_requested")
+        elif len(data) > self.max_message:
+            self.report.skip("message_too_large")
+            self.too_large[c.topic] = self.too_large.get(c.topic, 0) + 1
+        else:
+            c.kept_t.append(t_ns)
+            c.datas.append(bytes(data))
 
     def result(self, fmt: str, conns: list[_Topic], metadata: dict[str, Any]) -> RawLog:
         rep = self.report
@@ -95,7 +118,7 @@ class _Collector:
             if c.wanted and not c.error and c.datas:
                 builder = _TableBuilder(c.topic, c.msgtype, c.encoding)
                 rows, good_t = [], []
-                for t, d in zip(c.times, c.datas):
+                for t, d in zip(c.kept_t, c.datas):
                     try:
                         r: dict[str, Any] = {}
                         self.flat.flatten(self.deserialize(d, c.msgtype), r)
@@ -121,7 +144,10 @@ class _Collector:
             channels.append(ChannelInfo.from_times(c.topic, t_all, schema_name=c.msgtype, encoding=c.encoding,
                                                    count=c.count, decoded=len(tb) if tb is not None else 0,
                                                    error=why))
-            c.datas = []
+            c.datas, c.kept_t = [], []
+        for topic, n in self.too_large.items():
+            rep.notes.append(f"{topic}: {n} message(s) larger than {self.max_message} bytes not decoded "
+                             "(decoder option max_message_bytes)")
         rep.notes.extend(self.flat.notes())  # arrays cut at max_array, messages cut at max_fields
         if self.flat.capped:
             rep.skip("message_fields_capped", self.flat.capped)
@@ -225,12 +251,7 @@ class _Ros1Bag:
         if c is None:
             self.report.skip("message_unknown_connection")
             return
-        c.count += 1
-        c.times.append(sec * 1_000_000_000 + nsec)
-        if not c.wanted:
-            self.report.skip("topic_not_requested")
-            return
-        c.datas.append(data)
+        self.coll.add(c, sec * 1_000_000_000 + nsec, data)
 
     def _records(self, buf: bytes, top: bool, base: int) -> int | None:
         """Records in ``buf``; returns the offset where damage stopped reading (None: all read)."""
@@ -442,14 +463,8 @@ def _read_db3(path: Path, db: Path, coll: _Collector, typestore, builtin, conns:
         n_read = 0
         try:
             for conn, ts, data in reader.messages(reader.connections):
-                c = mine[conn.id]
                 n_read += 1
-                c.count += 1
-                c.times.append(int(ts))
-                if c.wanted:
-                    c.datas.append(bytes(data))
-                else:
-                    rep.skip("topic_not_requested")
+                coll.add(mine[conn.id], int(ts), data)
         except Exception as exc:  # apsw.CorruptError and friends: keep the rows read so far
             rep.stopped_early = True
             rep.stopped_at_byte = None
@@ -555,12 +570,7 @@ def _read_rows(con, db: Path, coll: _Collector, typestore, builtin, conns, rep: 
             if c is None:
                 rep.skip("message_unknown_topic")
                 continue
-            c.count += 1
-            c.times.append(int(ts))
-            if c.wanted:
-                c.datas.append(bytes(data))
-            else:
-                rep.skip("topic_not_requested")
+            coll.add(c, int(ts), data)
         why = f"rosbags could not open it ({reason[:100]}); read row by row, no damage found in the rows"
         rep.notes.append(f"{db.name}: {why}")
     except sqlite3.Error as exc:
