@@ -607,15 +607,14 @@ class _McapStream:
         starts = (offs + 9 + mcap_records.MESSAGE_HEAD_BYTES).tolist()
         sizes_l = sizes.tolist()
         t_l = t.tolist()
+        cum = np.cumsum(sizes)  # bytes up to and including each message
         i, k = 0, len(starts)
         while i < k:  # batches of at most JSON_BATCH_BYTES (a message more if one alone is larger)
-            room, j = JSON_BATCH_BYTES - ch.pending_bytes, i
-            while j < k and (room >= sizes_l[j] or j == i):
-                room -= sizes_l[j]
-                j += 1
+            before = int(cum[i - 1]) if i else 0
+            j = max(i + 1, int(np.searchsorted(cum, before + JSON_BATCH_BYTES - ch.pending_bytes, side="right")))
             ch.pending_t.extend(t_l[i:j])
             ch.pending_d.extend([buf[s:s + z] for s, z in zip(starts[i:j], sizes_l[i:j])])
-            ch.pending_bytes = JSON_BATCH_BYTES - room
+            ch.pending_bytes += int(cum[j - 1]) - before
             if j < k:
                 self._flush_channel(ch)
             i = j
