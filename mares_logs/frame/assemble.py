@@ -16,6 +16,7 @@ Every ingester ends here, so time handling is the same for all formats:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -289,7 +290,9 @@ def assemble_table(
     if before.any():
         block = block[:, ~before]
         texts = {k: v[~before] for k, v in texts.items()}
-    ev = sorted(((float(e[0]) - t0, *e[1:]) for e in events), key=lambda e: e[0])  # stable
+    # in time order, stable, an event without a valid time last (as pandas sorts NaN)
+    ev = sorted(((float(e[0]) - t0, *e[1:]) for e in events),
+                key=lambda e: (math.isnan(e[0]), 0.0 if math.isnan(e[0]) else e[0]))
     base = meta or FrameMeta()
     ingest_report = dict(base.ingest_report)
     ingest_report["time"] = {k: r.to_dict() for k, r in report.per_column.items()}
