@@ -253,3 +253,28 @@ def test_header_time_option(dive, tmp_path):
     assert np.allclose(t, dive.samples["depth"]["t_ns"] * 1e-9, atol=1e-6)
     with pytest.raises(ConfigError, match="time must be"):
         DECODERS[0].decode(p, {"time": "publish_time"})
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "ros2"])
+def test_message_size_and_field_caps_as_in_mcap(dive, tmp_path, fmt):
+    """max_message_bytes / max_fields bound what a hostile bag costs, counted as MCAP counts
+    them: the too-large messages are listed with their times, the other topics kept whole."""
+    if fmt == "ros1":
+        p, dec = write_ros1(dive, tmp_path / "c.bag"), DECODERS[0]
+    else:
+        p, dec = next(write_ros2(dive, tmp_path / "c_bag").glob("*.db3")), DECODERS[1]
+    whole = dec.decode(p)
+    n_imu = len(whole.tables["/imu/data"])
+    raw = dec.decode(p, {"max_message_bytes": 200})  # an Imu is ~300 bytes, a FluidPressure ~50
+    assert "/imu/data" not in raw.tables and raw.report.skipped["message_too_large"] == n_imu
+    assert any("/imu/data" in n and "max_message_bytes" in n for n in raw.report.notes)
+    imu = next(c for c in raw.channels if c.name == "/imu/data")
+    assert (imu.count, imu.decoded) == (n_imu, 0)
+    depth, depth_whole = raw.tables["/bar30/pressure"], whole.tables["/bar30/pressure"]
+    assert np.array_equal(depth.t, depth_whole.t)
+    assert np.array_equal(depth.fields["fluid_pressure"], depth_whole.fields["fluid_pressure"])
+    capped = dec.decode(p, {"max_fields": 3})
+    assert capped.report.skipped["message_fields_capped"] == n_imu + len(depth_whole)
+    assert all(len(tb.fields) <= 3 for tb in capped.tables.values())
+    with pytest.raises(ConfigError, match="max_message_bytes must be a positive integer"):
+        dec.decode(p, {"max_message_bytes": 0})
