@@ -9,6 +9,7 @@ the peak resident set size (``ru_maxrss`` of that child, from ``os.wait4``), nex
     python benchmarks/cli_startup.py            # 7 runs each
     python benchmarks/cli_startup.py --runs 3
     python benchmarks/cli_startup.py --fdi      # also a whole fdi run on the 2-minute sample
+    python benchmarks/cli_startup.py --ingest   # also info and ingest of an ArduSub sample tlog
 """
 
 from __future__ import annotations
@@ -47,9 +48,11 @@ def _tool(name: str) -> str | None:
 
 
 SAMPLE = Path(__file__).resolve().parent.parent / "sample_logs" / "bow_fault_hover.mcap"
+#: an ArduSub log that names its frame (FRAME_CONFIG): ingest reads the shipped vehicle file
+ARDUSUB_SAMPLE = SAMPLE.parent / "heavy_dead_m7.tlog"
 
 
-def commands(fdi: bool = False) -> list[tuple[str, list[str], bool]]:
+def commands(fdi: bool = False, ingest: bool = False) -> list[tuple[str, list[str], bool]]:
     """(label, argv, has a target) for every command measured."""
     py = sys.executable
     ma = _tool("mares-analyze")
@@ -60,6 +63,13 @@ def commands(fdi: bool = False) -> list[tuple[str, list[str], bool]]:
            ("mares-analyze fdi --help", ma_cmd + ["fdi", "--help"], True)]
     if fdi:
         out.append((f"mares-analyze fdi {SAMPLE.name}", ma_cmd + ["fdi", str(SAMPLE)], False))
+    if ingest:
+        import tempfile
+
+        out_file = str(Path(tempfile.gettempdir()) / "cli_startup_frame.parquet")
+        out.append((f"mares-analyze info {ARDUSUB_SAMPLE.name}", ma_cmd + ["info", str(ARDUSUB_SAMPLE)], False))
+        out.append((f"mares-analyze ingest {ARDUSUB_SAMPLE.name} -o frame.parquet",
+                    ma_cmd + ["ingest", str(ARDUSUB_SAMPLE), "-o", out_file, "-q"], False))
     mav = _tool("mavlogdump.py")
     if mav:
         out.append(("mavlogdump.py --help (pymavlink, peer)", [py, mav, "--help"], False))
@@ -70,11 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=7, help="runs per command (default 7)")
     ap.add_argument("--fdi", action="store_true", help="also time a whole fdi run on the 2-minute sample")
+    ap.add_argument("--ingest", action="store_true", help="also time info and ingest of an ArduSub sample tlog")
     args = ap.parse_args(argv)
     print(f"start-up, median of {args.runs} runs (peak RSS over the runs); "
           f"target {TARGET_S} s and {TARGET_MIB:g} MiB for mares-analyze")
     ok = True
-    for label, cmd, has_target in commands(args.fdi):
+    for label, cmd, has_target in commands(args.fdi, args.ingest):
         m = measure(cmd, args.runs)
         verdict = ""
         if has_target:

@@ -72,15 +72,16 @@ def test_assemble_keeps_the_events_dataframe_contract():
 
 
 @pytest.mark.parametrize("log", LOGS, ids=lambda p: p.name)
-def test_ingest_writes_parquet_without_importing_pandas(log, tmp_path):
+def test_ingest_writes_parquet_without_importing_pandas_or_the_model(log, tmp_path):
     out = tmp_path / "f.parquet"
+    # nor numba / scipy: an ArduSub log naming its frame reads a vehicle file, not the model
     code = ("import sys; from mares_analyze.main import main; rc = main(['ingest', sys.argv[1], '-o', sys.argv[2], "
-            "'-q', '--json']); print(json.dumps({'rc': rc, 'pandas': sorted(m for m in sys.modules "
-            "if m == 'pandas' or m.startswith('pandas.'))[:3]}))")
+            "'-q', '--json']); print(json.dumps({'rc': rc, 'heavy': sorted(m for m in sys.modules "
+            "if m.split('.')[0] in ('pandas', 'numba', 'scipy'))[:3]}))")
     p = subprocess.run([sys.executable, "-c", "import json; " + code, str(log), str(out)],
                        capture_output=True, text=True, cwd=ROOT)
     assert p.returncode == 0, p.stderr
     last = json.loads(p.stdout.strip().splitlines()[-1])
-    assert last == {"rc": 0, "pandas": []}
+    assert last == {"rc": 0, "heavy": []}
     back = load_frame(out)
     pd.testing.assert_frame_equal(back.data, open_log(log).frame.data, check_dtype=False)
