@@ -104,6 +104,14 @@ class Frame:
         t = self.t
         return float(t[-1] - t[0]) if t.size else 0.0
 
+    @property
+    def column_names(self) -> list[str]:
+        return list(self.data.columns)
+
+    def column(self, name: str) -> np.ndarray:
+        """One column's values, all rows (NaN / None where not sampled)."""
+        return self.data[name].to_numpy()
+
     def has(self, column: str) -> bool:
         """True if the column exists and has at least one sample."""
         if column not in self.data:

@@ -62,11 +62,9 @@ def _arrow_column(values: np.ndarray) -> pa.Array:
 def arrow_table(frame: Frame | FrameTable) -> pa.Table:
     """The frame's rows as an Arrow table, column by column: the same table whether the frame
     is a pandas :class:`Frame` or a :class:`FrameTable` (tested)."""
-    if isinstance(frame, FrameTable):
-        names, get = list(frame.names), frame.column
-    else:
-        names, get = [str(c) for c in frame.data.columns], (lambda n: frame.data[n].to_numpy())
-    return pa.Table.from_arrays([_arrow_column(np.asarray(get(n))) for n in names], names=names)
+    names = frame.column_names
+    return pa.Table.from_arrays([_arrow_column(np.asarray(frame.column(n))) for n in names],
+                                names=[str(n) for n in names])
 
 
 def _event_records(frame: Frame | FrameTable) -> list[dict]:

@@ -11,11 +11,14 @@ pandas :class:`Frame` from :meth:`FrameTable.to_frame`, built without copying th
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .core import Frame, FrameMeta
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: event record fields, in order: t_s [s since the log's start], kind, text, source
 EVENT_FIELDS = ("t_s", "kind", "text", "source")
@@ -35,6 +38,10 @@ class FrameTable:
     texts: dict[str, np.ndarray]
     events: tuple[Event, ...] = ()
     meta: FrameMeta = FrameMeta()
+
+    @property
+    def column_names(self) -> list[str]:
+        return list(self.names)
 
     def column(self, name: str) -> np.ndarray:
         if name in self.texts:
@@ -73,18 +80,24 @@ class FrameTable:
         """The pandas :class:`Frame` (the float block becomes the DataFrame's block, uncopied)."""
         import pandas as pd
 
-        from .core import empty_events
-
         data = pd.DataFrame(self.block.T, columns=list(self.floats), copy=False)
         for i, name in enumerate(self.names):
             if name in self.texts:
                 data.insert(i, name, self.texts[name])
-        if self.events:
-            ev = pd.DataFrame(list(self.events), columns=list(EVENT_FIELDS))
-            ev["t_s"] = ev["t_s"].astype(float)
-        else:
-            ev = empty_events()
-        return Frame(data=data, events=ev, meta=self.meta)
+        return Frame(data=data, events=events_frame(self.events), meta=self.meta)
 
 
-__all__ = ["EVENT_FIELDS", "Event", "FrameTable"]
+def events_frame(events) -> pd.DataFrame:
+    """(t_s, kind, text, source) tuples as the events DataFrame of a :class:`Frame`."""
+    from .core import empty_events
+
+    if not events:
+        return empty_events()
+    import pandas as pd
+
+    ev = pd.DataFrame(list(events), columns=list(EVENT_FIELDS))
+    ev["t_s"] = ev["t_s"].astype(float)
+    return ev
+
+
+__all__ = ["EVENT_FIELDS", "Event", "FrameTable", "events_frame"]

@@ -28,24 +28,18 @@ class _Columns:
     each column as an array with its dtype, the events' columns and kinds."""
 
     def __init__(self, frame: Frame | FrameTable):
+        self.names = frame.column_names
+        self.values = frame.column
         if isinstance(frame, FrameTable):
-            self.names = list(frame.names)
-            self._get = frame.column
             self.dtypes = {n: frame.column(n).dtype for n in self.names}
             self.event_columns = set(EVENT_FIELDS) if frame.events else set()
             self.event_kinds = {str(e[1]) for e in frame.events}
-        else:
-            data = frame.data
-            self.names = list(data.columns)
-            self._get = lambda n: data[n].to_numpy()
-            self.dtypes = {n: data[n].dtype for n in self.names}
+        else:  # pandas' own dtypes: an extension dtype is named as such
+            self.dtypes = {n: frame.data[n].dtype for n in self.names}
             ev = frame.events
             self.event_columns = set(ev.columns) if len(ev) else set()
             self.event_kinds = set(ev["kind"].astype(str)) if len(ev) and "kind" in ev.columns else set()
         self.has_events = bool(self.event_columns)
-
-    def values(self, name: str) -> np.ndarray:
-        return self._get(name)
 
 
 def problems(frame: Frame | FrameTable) -> list[str]:

@@ -481,15 +481,9 @@ class MappingResult:
     @property
     def events(self):
         """The events as a DataFrame (columns t_s, kind, text, source; t_s on the log's clock)."""
-        from ..frame import empty_events
+        from ..frame.table import events_frame
 
-        if not self.event_tuples:
-            return empty_events()
-        import pandas as pd
-
-        ev = pd.DataFrame(self.event_tuples, columns=["t_s", "kind", "text", "source"])
-        ev["t_s"] = ev["t_s"].astype(float)
-        return ev
+        return events_frame(self.event_tuples)
 
 
 def _resolve_table(raw: RawLog, source: Any) -> RawTable | None:

@@ -65,8 +65,9 @@ _MSG_HEAD = struct.Struct("<HIQQ")
 _REC_HEAD = struct.Struct("<BQ")
 _U64 = struct.Struct("<Q")
 
-DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, "max_fields": 1024,
-                                   "max_message_bytes": 8 << 20}
+#: caps on hostile input, shared with the ROS bag decoder (issue 17)
+CAP_OPTIONS: dict[str, int] = {"max_fields": 1024, "max_message_bytes": 8 << 20}
+DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, **CAP_OPTIONS}
 #: distinct fields one table may collect (messages of one channel that differ in their keys)
 MAX_COLUMNS = 4096
 #: JSON text parsed by one json.loads call (Python objects take up to ~20x the text)
@@ -80,6 +81,23 @@ class JsonDecoderFactory:
         if message_encoding != "json":
             return None
         return json.loads
+
+
+def check_cap_options(opts: dict[str, Any], path: Path, what: str) -> None:
+    """``max_fields`` and ``max_message_bytes`` must be positive integers."""
+    for key in CAP_OPTIONS:
+        if isinstance(opts[key], bool) or not isinstance(opts[key], int) or opts[key] < 1:
+            raise ConfigError(f"{path}: {what} decoder option {key} must be a positive integer")
+
+
+def report_caps(report: DecodeReport, flat: _Flattener, too_large: dict[str, int], max_message: int) -> None:
+    """What the caps did, into the decode report: notes, and the counts of capped messages."""
+    report.notes.extend(flat.notes())  # arrays cut at max_array, messages cut at max_fields
+    if flat.capped:
+        report.skip("message_fields_capped", flat.capped)
+    for topic, n in too_large.items():
+        report.notes.append(f"{topic}: {n} message(s) larger than {max_message} bytes not decoded "
+                            "(decoder option max_message_bytes)")
 
 
 def _factories() -> list[Any]:
@@ -559,13 +577,13 @@ class _McapStream:
         defined_at: dict[int, int] = {}  # channels first declared in this chunk: where
         for i in np.flatnonzero(~is_msg).tolist():
             o, ln, op = int(recs.offset[i]), int(recs.length[i]), int(recs.op[i])
-            known = set(self.channels) if op == OP_CHANNEL else None
+            n_channels = len(self.channels)
             try:
                 self._other(op, buf[o + 9:o + 9 + ln])
             except (struct.error, ValueError):
                 self.report.skip("record_malformed")
-            if known is not None:
-                defined_at.update((cid, o) for cid in self.channels if cid not in known)
+            if len(self.channels) > n_channels:  # a Channel record adds at most one, the last key
+                defined_at[next(reversed(self.channels))] = o
         if n_msg == 0:
             return
         offs, lens = recs.offset[is_msg], recs.length[is_msg]
@@ -811,12 +829,7 @@ class _McapStream:
             self._stop(pos, "file ends early")
         for topic, n in self.decode_errors.items():
             rep.notes.append(f"{topic}: {n} messages could not be decoded")
-        rep.notes.extend(self.flat.notes())
-        if self.flat.capped:
-            rep.skip("message_fields_capped", self.flat.capped)
-        for topic, n in self.too_large.items():
-            rep.notes.append(f"{topic}: {n} message(s) larger than {self.max_message} bytes not decoded "
-                             "(decoder option max_message_bytes)")
+        report_caps(rep, self.flat, self.too_large, self.max_message)
         return self._result()
 
     def _header_times(self, tables: dict[str, RawTable]) -> None:
@@ -897,9 +910,7 @@ def _options(options: dict[str, Any] | None, path: Path) -> dict[str, Any]:
     if isinstance(opts["max_array"], bool) or not isinstance(opts["max_array"], int) \
             or opts["max_array"] < 0:
         raise ConfigError(f"{path}: MCAP decoder option max_array must be a non-negative integer")
-    for key in ("max_fields", "max_message_bytes"):
-        if isinstance(opts[key], bool) or not isinstance(opts[key], int) or opts[key] < 1:
-            raise ConfigError(f"{path}: MCAP decoder option {key} must be a positive integer")
+    check_cap_options(opts, path, "MCAP")
     if opts["topics"] is not None and (not isinstance(opts["topics"], list | tuple) or not all(
             isinstance(t, str) for t in opts["topics"])):
         raise ConfigError(f"{path}: MCAP decoder option topics must be a list of topic names")

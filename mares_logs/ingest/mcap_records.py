@@ -98,6 +98,7 @@ def walk_indexed(buf: bytes, known_ops: np.ndarray, message_offsets: np.ndarray)
     if (gap_from > gap_to).any():  # overlapping records: not an index of this chunk
         return None
     extra_off: list[int] = []
+    extra_len: list[int] = []
     unpack = _REC_HEAD.unpack_from
     for a, z in zip(gap_from[gap_from < gap_to].tolist(), gap_to[gap_from < gap_to].tolist()):
         pos = a
@@ -106,15 +107,15 @@ def walk_indexed(buf: bytes, known_ops: np.ndarray, message_offsets: np.ndarray)
             if not known_ops[op] or op == MESSAGE_OP:  # an unindexed message: the index is partial
                 return None
             extra_off.append(pos)
+            extra_len.append(ln)
             pos += 9 + ln
         if pos != z:
             return None
     if extra_off:
-        e = np.array(extra_off, dtype=np.int64)
-        offs = np.concatenate((offs, e))
+        offs = np.concatenate((offs, np.array(extra_off, dtype=np.int64)))
         order = np.argsort(offs, kind="stable")
         offs = offs[order]
-        length = np.concatenate((length, _gather(b, e + 1, "<u8").astype(np.int64)))[order]
+        length = np.concatenate((length, np.array(extra_len, dtype=np.int64)))[order]
     return ChunkRecords(offs, b[offs], length, True)
 
 

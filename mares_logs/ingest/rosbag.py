@@ -37,7 +37,7 @@ import numpy as np
 
 from ..errors import ConfigError, LogFormatError
 from ..paths import check_input_file, open_input_file
-from .mcap_decoder import _Flattener, _TableBuilder
+from .mcap_decoder import CAP_OPTIONS, _Flattener, _TableBuilder, check_cap_options, report_caps
 from .raw import ChannelInfo, Decoder, DecodeReport, RawLog, RawTable
 
 ROS1_MAGIC = b"#ROSBAG V2.0\n"
@@ -47,8 +47,7 @@ OP_MSG_DATA, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTIO
 #: a record header or a chunk larger than this is taken as a corrupted length
 MAX_RECORD_BYTES = 256 << 20
 
-DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, "max_fields": 1024,
-                                   "max_message_bytes": 8 << 20}
+DEFAULT_OPTIONS: dict[str, Any] = {"time": "log_time", "max_array": 64, "topics": None, **CAP_OPTIONS}
 
 
 def _options(options: dict[str, Any] | None, path: Path, what: str) -> dict[str, Any]:
@@ -61,9 +60,7 @@ def _options(options: dict[str, Any] | None, path: Path, what: str) -> dict[str,
         raise ConfigError(f"{path}: {what} decoder option time must be 'log_time' or 'header', got {opts['time']!r}")
     if isinstance(opts["max_array"], bool) or not isinstance(opts["max_array"], int) or opts["max_array"] < 0:
         raise ConfigError(f"{path}: {what} decoder option max_array must be a non-negative integer")
-    for key in ("max_fields", "max_message_bytes"):
-        if isinstance(opts[key], bool) or not isinstance(opts[key], int) or opts[key] < 1:
-            raise ConfigError(f"{path}: {what} decoder option {key} must be a positive integer")
+    check_cap_options(opts, path, what)
     if opts["topics"] is not None and (not isinstance(opts["topics"], list | tuple) or not all(
             isinstance(t, str) for t in opts["topics"])):
         raise ConfigError(f"{path}: {what} decoder option topics must be a list of topic names")
@@ -145,12 +142,7 @@ class _Collector:
                                                    count=c.count, decoded=len(tb) if tb is not None else 0,
                                                    error=why))
             c.datas, c.kept_t = [], []
-        for topic, n in self.too_large.items():
-            rep.notes.append(f"{topic}: {n} message(s) larger than {self.max_message} bytes not decoded "
-                             "(decoder option max_message_bytes)")
-        rep.notes.extend(self.flat.notes())  # arrays cut at max_array, messages cut at max_fields
-        if self.flat.capped:
-            rep.skip("message_fields_capped", self.flat.capped)
+        report_caps(rep, self.flat, self.too_large, self.max_message)
         if self.opts["time"] == "header":
             _header_times(tables, rep)
         firsts = [float(tb.t.min()) for tb in tables.values() if tb.t.size]
